@@ -1,0 +1,1 @@
+"""Shockbench command-line tools: one `shockbench` command, a module per subcommand."""

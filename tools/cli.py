@@ -1,0 +1,74 @@
+"""The `shockbench` command: dispatches to one module per subcommand.
+
+Each subcommand module in `tools/` provides
+`add_subparser(subparsers) -> argparse.ArgumentParser` and `run(args) -> int`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from types import ModuleType
+
+# subcommand name -> module under tools/
+SUBCOMMANDS: dict[str, str] = {
+    "simulate": "tools.cmd_simulate",
+    "figures": "tools.cmd_figures",
+    "dbc": "tools.cmd_dbc",
+    "bus": "tools.cmd_bus",
+    "plant": "tools.cmd_plant",
+    "ecu": "tools.cmd_ecu",
+    "dash": "tools.cmd_dash",
+    "record": "tools.cmd_record",
+    "bench": "tools.cmd_bench",
+    "calibrate": "tools.cmd_calibrate",
+    "replay": "tools.cmd_replay",
+    "import-csv": "tools.cmd_import_csv",
+    "eval": "tools.cmd_eval",
+}
+
+
+class CliError(Exception):
+    """A bad argument or input: printed as one line, exit code 2."""
+
+
+def _load(name: str) -> ModuleType | None:
+    module_name = SUBCOMMANDS[name]
+    try:
+        return importlib.import_module(module_name)
+    except ModuleNotFoundError as err:
+        if err.name == module_name:
+            return None  # subcommand not built yet
+        raise
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="shockbench",
+        description="CAN-bus ECU emulator that detects worn suspension dampers.",
+    )
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
+    subparsers.required = True
+    for name in SUBCOMMANDS:
+        module = _load(name)
+        if module is not None:
+            module.add_subparser(subparsers)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.run(args) or 0)
+    except CliError as err:
+        print(f"shockbench {args.command}: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"shockbench {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
