@@ -1,0 +1,97 @@
+"""Forces in one suspension corner: spring, damper + friction via the top mount, bumpstop,
+tyre. Shared by both vehicle models. Pure functions of the corner's state.
+
+Coordinates: heights (m, up positive) relative to the static configuration at the *design*
+load on a flat road at zero elevation. Spring and tyre preloads are those of the design
+load, so a different load settles elsewhere (found by `plant.statics`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from plant import bumpstop as bs
+from plant.damper import damper_force, friction_force
+from plant.params import GRAVITY_MPS2, CornerParams, FrictionParams, TopMountParams
+from plant.topmount import solve_damper_velocity
+from plant.tyre import tyre_force
+
+# Packed per-corner parameter row.
+(MS_DESIGN, MUS, KS, KT, CT, SPRING_PRELOAD, TYRE_PRELOAD, TM_ON, K_TM, C_TM,
+ FRICTION_N, FRICTION_V0, BUMPSTOP_ON, MS_ACTUAL) = range(14)
+BS0 = 14
+N_PARAMS = BS0 + bs.N_FIELDS
+
+# Auxiliary outputs of one corner evaluation (columns of the aux array).
+(A_ZS, A_VS, A_ZU, A_VU, A_ACC_S, A_ACC_U, A_U, A_FD, A_FT, A_FB, A_ZN, A_E, A_FS,
+ A_ZR, A_FBODY, A_FWHEEL) = range(16)
+N_AUX = 16
+
+
+def pack(corner: CornerParams, ms_actual_kg: float, topmount: TopMountParams | None,
+         friction: FrictionParams, bumpstop_on: bool) -> np.ndarray:
+    p = np.zeros(N_PARAMS)
+    p[MS_DESIGN] = corner.ms_kg
+    p[MUS] = corner.mus_kg
+    p[KS] = corner.ks_n_per_m
+    p[KT] = corner.kt_n_per_m
+    p[CT] = corner.ct_ns_per_m
+    p[SPRING_PRELOAD] = corner.ms_kg * GRAVITY_MPS2
+    p[TYRE_PRELOAD] = (corner.ms_kg + corner.mus_kg) * GRAVITY_MPS2
+    p[TM_ON] = 1.0 if topmount is not None else 0.0
+    if topmount is not None:
+        p[K_TM] = topmount.k_n_per_m
+        p[C_TM] = topmount.c_ns_per_m
+    p[FRICTION_N] = friction.force_n
+    p[FRICTION_V0] = friction.smoothing_mps
+    p[BUMPSTOP_ON] = 1.0 if bumpstop_on else 0.0
+    p[MS_ACTUAL] = ms_actual_kg
+    p[BS0:] = bs.pack(corner.bumpstop)
+    return p
+
+
+@njit(cache=True, nogil=True)
+def corner_forces(p, vel, force, zs, vs, zu, vu, zn, zr, vr, u_guess):
+    """Forces of one corner.
+
+    Returns (f_body, f_wheel, dzn, u, f_damper, f_tyre, f_bump, f_spring, p_diss):
+    f_body upward on the body at the strut top (no gravity), f_wheel upward on the wheel
+    (with its weight), dzn the node velocity, u the damper velocity (> 0 extension),
+    f_damper damper + friction force (> 0 tension), p_diss the dissipated power (W).
+    u_guess only seeds the top-mount solve (the previous u).
+    """
+    f_spring = p[SPRING_PRELOAD] - p[KS] * (zs - zu)
+    x = zu - zs
+    xdot = vu - vs
+    f_bump = 0.0
+    p_diss = 0.0
+    if p[BUMPSTOP_ON] != 0.0:
+        f_bump = bs.bumpstop_force(x, xdot, p, BS0)
+        if f_bump != 0.0:
+            p_diss += (f_bump - bs.bumpstop_force(x, 0.0, p, BS0)) * xdot
+    fn = p[FRICTION_N]
+    v0 = p[FRICTION_V0]
+    if p[TM_ON] != 0.0:
+        k = p[K_TM]
+        c = p[C_TM]
+        u = solve_damper_velocity(k * (zs - zn), vs - vu, c, vel, force, fn, v0, u_guess)
+        vn = vu + u
+        f_damper = k * (zs - zn) + c * (vs - vn)
+        p_diss += c * (vs - vn) * (vs - vn)
+        dzn = vn
+    else:
+        u = vs - vu
+        f_damper = damper_force(u, vel, force) + friction_force(u, fn, v0)
+        dzn = vs
+    p_diss += f_damper * u
+    defl = zr - zu
+    rate = vr - vu
+    f_tyre = tyre_force(p[TYRE_PRELOAD], defl, rate, p[KT], p[CT])
+    f_el = p[TYRE_PRELOAD] + p[KT] * defl
+    if f_el < 0.0:
+        f_el = 0.0
+    p_diss += (f_tyre - f_el) * rate
+    f_body = f_spring + f_bump - f_damper
+    f_wheel = -f_spring - f_bump + f_damper + f_tyre - p[MUS] * GRAVITY_MPS2
+    return f_body, f_wheel, dzn, u, f_damper, f_tyre, f_bump, f_spring, p_diss

@@ -1,0 +1,56 @@
+"""Independent quarter cars: the right-hand side of n corner models (validation model).
+
+State per corner i (6 values at 6*i): zs, vs, zu, vu, z_node, dissipated energy.
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from plant import corner as cn
+from plant.params import GRAVITY_MPS2
+
+N_STATE_PER_CORNER = 6
+
+
+@njit(cache=True, nogil=True)
+def rhs(y, params, vel, force, zr, vr, dydt, aux, u_guess):
+    """dy/dt for all corners; fills aux[i, :] with the corner's outputs.
+
+    u_guess[i] seeds the top-mount solve and receives the damper velocity.
+    """
+    nc = params.shape[0]
+    for i in range(nc):
+        o = N_STATE_PER_CORNER * i
+        zs = y[o]
+        vs = y[o + 1]
+        zu = y[o + 2]
+        vu = y[o + 3]
+        zn = y[o + 4]
+        p = params[i]
+        fb, fw, dzn, u, fd, ft, fbs, fsp, pd = cn.corner_forces(
+            p, vel[i], force[i], zs, vs, zu, vu, zn, zr[i], vr[i], u_guess[i])
+        u_guess[i] = u
+        acc_s = fb / p[cn.MS_ACTUAL] - GRAVITY_MPS2
+        acc_u = fw / p[cn.MUS]
+        dydt[o] = vs
+        dydt[o + 1] = acc_s
+        dydt[o + 2] = vu
+        dydt[o + 3] = acc_u
+        dydt[o + 4] = dzn
+        dydt[o + 5] = pd
+        a = aux[i]
+        a[cn.A_ZS] = zs
+        a[cn.A_VS] = vs
+        a[cn.A_ZU] = zu
+        a[cn.A_VU] = vu
+        a[cn.A_ACC_S] = acc_s
+        a[cn.A_ACC_U] = acc_u
+        a[cn.A_U] = u
+        a[cn.A_FD] = fd
+        a[cn.A_FT] = ft
+        a[cn.A_FB] = fbs
+        a[cn.A_ZN] = zn
+        a[cn.A_E] = y[o + 5]
+        a[cn.A_FS] = fsp
+        a[cn.A_ZR] = zr[i]

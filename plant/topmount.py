@@ -1,0 +1,84 @@
+"""Top mount: a rubber bush (spring k || damper c) in series with damper and friction.
+
+The node between damper rod and bush is massless, so its position is a first-order state.
+Each evaluation solves the node's force balance for the damper velocity u:
+
+    F_d(u) + F_f(u) = k (z_body - z_node) + c (v_body - v_wheel - u)
+
+The left side is strictly increasing in u (damper slopes > 0, tanh friction), the right
+side decreasing, so the root is unique. Without friction the equation is piecewise
+linear and solved exactly segment by segment; with friction Newton's method starts from
+the caller's guess (the previous evaluation's u), falling back to a bracketed
+Newton-bisection if it has not converged in a few steps.
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from plant.damper import damper_force_slope, friction_force, friction_slope
+
+NEWTON_TOL_MPS = 1e-10
+
+
+@njit(cache=True, nogil=True)
+def _solve_piecewise(rhs: float, c: float, vel, force, i0: int) -> float:
+    """u with damper_force(u) + c*u = rhs (exact: the left side is piecewise linear)."""
+    n = vel.shape[0]
+    i = min(max(i0, 0), n - 2)
+    # g(vel[i]) = force[i] + c*vel[i] increases with i: walk to the segment holding rhs.
+    while i < n - 2 and force[i + 1] + c * vel[i + 1] < rhs:
+        i += 1
+    while i > 0 and force[i] + c * vel[i] > rhs:
+        i -= 1
+    slope = (force[i + 1] - force[i]) / (vel[i + 1] - vel[i]) + c
+    return vel[i] + (rhs - force[i] - c * vel[i]) / slope
+
+
+@njit(cache=True, nogil=True)
+def _g(u, rhs, c, vel, force, fn, v0, i0):
+    f, slope, i = damper_force_slope(u, vel, force, i0)
+    g = f + friction_force(u, fn, v0) + c * u - rhs
+    dg = slope + friction_slope(u, fn, v0) + c
+    return g, dg, i
+
+
+@njit(cache=True, nogil=True)
+def solve_damper_velocity(k_zrel: float, v_rel: float, c: float, vel, force,
+                          friction_n: float, smoothing_mps: float, u_guess: float) -> float:
+    """Damper velocity u (m/s) from the series force balance.
+
+    k_zrel = k*(z_body - z_node), v_rel = v_body - v_wheel, c the bush damping, u_guess a
+    starting point (only its quality, not the answer, depends on it).
+    """
+    rhs = k_zrel + c * v_rel
+    mid = vel.shape[0] // 2
+    if friction_n == 0.0:
+        return _solve_piecewise(rhs, c, vel, force, mid)
+    u = u_guess
+    i = mid
+    for _ in range(6):
+        g, dg, i = _g(u, rhs, c, vel, force, friction_n, smoothing_mps, i)
+        du = g / dg
+        u -= du
+        if abs(du) < NEWTON_TOL_MPS:
+            return u
+    # Slow convergence (a kink or the steep friction region): bracket and safeguard.
+    # Friction is bounded by +-friction_n, so the root lies between the frictionless
+    # solutions for rhs -+ friction_n.
+    lo = _solve_piecewise(rhs - friction_n, c, vel, force, mid)
+    hi = _solve_piecewise(rhs + friction_n, c, vel, force, mid)
+    u = 0.5 * (lo + hi)
+    for _ in range(100):
+        g, dg, i = _g(u, rhs, c, vel, force, friction_n, smoothing_mps, i)
+        if g > 0.0:
+            hi = u
+        else:
+            lo = u
+        un = u - g / dg
+        if not (lo < un < hi):
+            un = 0.5 * (lo + hi)
+        if abs(un - u) < NEWTON_TOL_MPS:
+            return un
+        u = un
+    return u

@@ -1,0 +1,45 @@
+"""The rich display, captured with a recording Console."""
+
+from __future__ import annotations
+
+import io
+
+from rich.console import Console
+
+from tools.dashboard.model import DamperStatus, DashboardModel, DtcReport
+from tools.dashboard.render import render
+
+
+def _text(model: DashboardModel, width: int = 120) -> str:
+    console = Console(record=True, width=width, color_system=None, file=io.StringIO())
+    console.print(render(model, now_s=0.5))
+    return console.export_text()
+
+
+def test_render_lamp_corners_and_dtcs() -> None:
+    model = DashboardModel()
+    model.feed(0.0, DamperStatus("FL", "OK", 0.98, 90.0, 0, 35.5))
+    model.feed(0.1, DamperStatus("RR", "WORN", 0.6, 95.0, 2, 41.0))
+    model.feed(0.2, DtcReport(True, 3, 0x5A0064, 0xAF, 8), 135)
+    text = _text(model)
+    assert "SERVICE DAMPER" in text and "lamp ON" in text
+    lines = text.splitlines()
+    row = {
+        c: next(line for line in lines if line.strip("│┃ ").startswith(c))
+        for c in ("FL", "FR", "RL", "RR")
+    }
+    assert "OK" in row["FL"] and "98.0" in row["FL"] and "90.0 %" in row["FL"]
+    assert "WORN" in row["RR"] and "60.0" in row["RR"] and "95.0 %" in row["RR"]
+    assert "no data" in row["FR"] and "no data" in row["RL"]
+    dtc_row = next(line for line in lines if "C1A00-64" in line)
+    assert "0xAF" in dtc_row and "warningIndicatorRequested" in text and "confirmedDTC" in text
+    assert "DTCs (1 seen of 8)" in text
+    assert "frames/s" in text and "bus load @ 500 kbit/s" in text
+
+
+def test_render_lamp_off_and_unknown() -> None:
+    model = DashboardModel()
+    assert "lamp ? (no DTC_REPORT yet)" in _text(model)
+    model.feed(0.0, DtcReport(False, 0, 0x5A0064, 0x50, 1))
+    text = _text(model)
+    assert "lamp off" in text and "lamp ON" not in text

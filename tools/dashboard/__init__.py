@@ -1,0 +1,1 @@
+"""The dashboard listener: shows the ECU's lamp, corner health, DTCs and bus statistics."""

@@ -1,0 +1,41 @@
+"""ISO 14229-1 / SAE J2012 DTC text: the 3-byte code as "C1A00-64" and the status byte's bits."""
+
+from __future__ import annotations
+
+# SAE J2012 / ISO 15031-6: the top two bits of the high byte give the system letter.
+_SYSTEM_LETTERS = "PCBU"
+
+# ISO 14229-1 DTC status byte, bit 0 first (Table D.14 of ISO 14229-1:2013).
+STATUS_BIT_NAMES: tuple[str, ...] = (
+    "testFailed",
+    "testFailedThisOperationCycle",
+    "pendingDTC",
+    "confirmedDTC",
+    "testNotCompletedSinceLastClear",
+    "testFailedSinceLastClear",
+    "testNotCompletedThisOperationCycle",
+    "warningIndicatorRequested",
+)
+
+
+def dtc_text(code_raw: int) -> str:
+    """A 24-bit ISO 14229-1 DTC as SAE J2012 text plus failure-type byte, e.g. 0x5A0064 -> C1A00-64.
+
+    High byte: bits 7-6 letter (P/C/B/U), bits 5-4 first digit (0-3), bits 3-0 second digit
+    (hex); middle byte: third and fourth digits (hex); low byte: failure type (FTB).
+    Raises ValueError outside 0..0xFFFFFF.
+    """
+    if not 0 <= code_raw <= 0xFFFFFF:
+        raise ValueError(f"DTC code {code_raw:#x} is not a 3-byte value")
+    high = (code_raw >> 16) & 0xFF
+    middle = (code_raw >> 8) & 0xFF
+    failure_type = code_raw & 0xFF
+    letter = _SYSTEM_LETTERS[high >> 6]
+    return f"{letter}{(high >> 4) & 0x3:d}{high & 0xF:X}{middle:02X}-{failure_type:02X}"
+
+
+def status_bits(status_raw: int) -> tuple[str, ...]:
+    """Names of the bits set in an ISO 14229-1 DTC status byte, bit 0 first."""
+    if not 0 <= status_raw <= 0xFF:
+        raise ValueError(f"DTC status {status_raw:#x} is not one byte")
+    return tuple(name for bit, name in enumerate(STATUS_BIT_NAMES) if status_raw >> bit & 1)
