@@ -114,7 +114,9 @@ def wait_listening(port: int, timeout_s: float = 10.0, host: str = LOOPBACK_HOST
         time.sleep(0.05)
 
 
-def make_server(port: int = DEFAULT_PORT, serve_config: dict[str, Any] | None = None) -> RemoteServer:
+def make_server(
+    port: int = DEFAULT_PORT, serve_config: dict[str, Any] | None = None
+) -> RemoteServer:
     """A python-can-remote server on 127.0.0.1:`port` (not yet serving).
 
     `serve_config` is the bus it shares (default: python-can's virtual channel "shockbench").

@@ -6,7 +6,7 @@ so a raw value is the Q-format value the ECU works with.
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 from typing import NamedTuple
 
 import can
@@ -40,7 +40,7 @@ class Decoded(NamedTuple):
     signals: dict[str, int]
 
 
-@lru_cache(maxsize=None)
+@cache
 def message(name: str) -> DbcMessage:
     """The DBC message `name` (KeyError names it if unknown)."""
     try:
@@ -49,7 +49,7 @@ def message(name: str) -> DbcMessage:
         raise KeyError(f"message {name!r} is not in the DBC") from None
 
 
-@lru_cache(maxsize=None)
+@cache
 def message_by_id(arbitration_id: int) -> DbcMessage:
     try:
         return load_database().get_message_by_frame_id(arbitration_id)
@@ -72,6 +72,7 @@ def encode(name: str, signals: dict[str, int], counter: int, timestamp: float = 
         timestamp=timestamp,
         arbitration_id=msg.frame_id,
         is_extended_id=msg.is_extended_frame,
+        is_rx=False,  # encoded here = transmitted by this node
         data=encode_payload(name, signals, counter),
     )
 
@@ -83,7 +84,8 @@ def check_shape(frame: can.Message) -> DbcMessage:
     msg = message_by_id(frame.arbitration_id)
     if frame.dlc != msg.length or len(frame.data) != msg.length:
         raise FrameLengthError(
-            f"{msg.name} (0x{msg.frame_id:03X}): {len(frame.data)} data bytes, DBC says {msg.length}"
+            f"{msg.name} (0x{msg.frame_id:03X}): {len(frame.data)} data bytes, "
+            f"DBC says {msg.length}"
         )
     return msg
 

@@ -11,7 +11,7 @@ AUTOSAR E2E_P02Check and reporting the mapped statuses of E2E_P02MapStatusToSM.
 from __future__ import annotations
 
 import enum
-from functools import lru_cache
+from functools import cache
 
 from cantools.autosar.end_to_end import compute_profile2_crc
 
@@ -30,7 +30,7 @@ class E2EStatus(enum.Enum):
     NONEWDATA = "NONEWDATA"  # no frame was received for this check
 
 
-@lru_cache(maxsize=None)
+@cache
 def data_id_base(message_name: str) -> int:
     """The message's E2E_DataID attribute; ValueError if it is not E2E profile 2."""
     try:

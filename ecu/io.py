@@ -63,18 +63,19 @@ class Receivers:
 
 def _checked(msg: can.Message, receivers: Receivers | None) -> codec.Decoded:
     """Decode `msg`, then run its stream's E2E receiver (if given); FrameError on failure."""
-    decoded = codec.decode(msg, check_crc=True)
-    if receivers is not None:
-        rx = receivers.by_id.get(msg.arbitration_id)
-        if rx is not None:
-            status = rx.check(msg.data)
-            if status is E2EStatus.REPEATED:
-                raise E2ECounterError(
-                    f"{decoded.name}: counter {decoded.signals['COUNTER']} repeated")
-            if status is E2EStatus.WRONGSEQUENCE:
-                raise E2ECounterError(
-                    f"{decoded.name}: counter jumped to {decoded.signals['COUNTER']}")
-            assert status is E2EStatus.OK, status
+    rx = receivers.by_id.get(msg.arbitration_id) if receivers is not None else None
+    decoded = codec.decode(msg, check_crc=rx is None)
+    if rx is not None:
+        status = rx.check(msg.data)
+        if status is E2EStatus.ERROR:
+            raise E2ECrcError(f"{decoded.name} (0x{msg.arbitration_id:03X}): E2E CRC mismatch")
+        if status is E2EStatus.REPEATED:
+            raise E2ECounterError(
+                f"{decoded.name}: counter {decoded.signals['COUNTER']} repeated")
+        if status is E2EStatus.WRONGSEQUENCE:
+            raise E2ECounterError(
+                f"{decoded.name}: counter jumped to {decoded.signals['COUNTER']}")
+        assert status is E2EStatus.OK, status
     return decoded
 
 

@@ -44,25 +44,26 @@ def _stop(pen: float, rate: float, k: float, c: float, trans: float) -> float:
 
 
 @njit(cache=True, nogil=True)
-def bumpstop_force(x: float, xdot: float, p: np.ndarray, o: int = 0) -> float:
+def bumpstop_force(x: float, xdot: float, p: np.ndarray, row: int, o: int) -> float:
     """Force (N, > 0 pushes body up and wheel down) at compression x and rate xdot.
 
-    p[o:o + N_FIELDS] holds the packed parameters. Rebound-stop force is negative (pulls
-    body down, wheel up).
+    p[row, o:o + N_FIELDS] holds the packed parameters. Rebound-stop force is negative
+    (pulls body down, wheel up).
     """
     f = 0.0
-    pen = x - p[o + FREE]
+    pen = x - p[row, o + FREE]
     if pen > 0.0:
-        f = _stop(pen, xdot, p[o + K_SOFT], p[o + C_CONTACT], p[o + TRANS])
-        hard = x - p[o + SOFT_END]
+        f = _stop(pen, xdot, p[row, o + K_SOFT], p[row, o + C_CONTACT], p[row, o + TRANS])
+        hard = x - p[row, o + SOFT_END]
         if hard > 0.0:
-            f += _stop(hard, xdot, p[o + K_HARD], 0.0, p[o + TRANS])
-    elif p[o + REB_TRAVEL] > 0.0 and -x > p[o + REB_TRAVEL]:
-        f = -_stop(-x - p[o + REB_TRAVEL], -xdot, p[o + K_REB], p[o + C_REB], p[o + TRANS])
+            f += _stop(hard, xdot, p[row, o + K_HARD], 0.0, p[row, o + TRANS])
+    elif p[row, o + REB_TRAVEL] > 0.0 and -x > p[row, o + REB_TRAVEL]:
+        f = -_stop(-x - p[row, o + REB_TRAVEL], -xdot, p[row, o + K_REB], p[row, o + C_REB],
+                   p[row, o + TRANS])
     return f
 
 
 def static_force_n(x_m: np.ndarray, p: BumpstopParams) -> np.ndarray:
     """Elastic bumpstop force at zero rate (for plots such as thesis Fig 3.6)."""
-    packed = pack(p)
-    return np.array([bumpstop_force(float(x), 0.0, packed) for x in np.atleast_1d(x_m)])
+    packed = pack(p).reshape(1, -1)
+    return np.array([bumpstop_force(float(x), 0.0, packed, 0, 0) for x in np.atleast_1d(x_m)])

@@ -12,7 +12,7 @@ import numpy as np
 from numba import njit
 
 from plant import bumpstop as bs
-from plant.damper import damper_force, friction_force
+from plant.damper import damper_force_slope, friction_force_slope
 from plant.params import GRAVITY_MPS2, CornerParams, FrictionParams, TopMountParams
 from plant.topmount import solve_damper_velocity
 from plant.tyre import tyre_force
@@ -52,8 +52,8 @@ def pack(corner: CornerParams, ms_actual_kg: float, topmount: TopMountParams | N
 
 
 @njit(cache=True, nogil=True)
-def corner_forces(p, vel, force, zs, vs, zu, vu, zn, zr, vr, u_guess):
-    """Forces of one corner.
+def corner_forces(p, vel, force, i, zs, vs, zu, vu, zn, zr, vr, u_guess):
+    """Forces of corner i (row i of p, vel, force).
 
     Returns (f_body, f_wheel, dzn, u, f_damper, f_tyre, f_bump, f_spring, p_diss):
     f_body upward on the body at the strut top (no gravity), f_wheel upward on the wheel
@@ -61,37 +61,39 @@ def corner_forces(p, vel, force, zs, vs, zu, vu, zn, zr, vr, u_guess):
     f_damper damper + friction force (> 0 tension), p_diss the dissipated power (W).
     u_guess only seeds the top-mount solve (the previous u).
     """
-    f_spring = p[SPRING_PRELOAD] - p[KS] * (zs - zu)
+    f_spring = p[i, SPRING_PRELOAD] - p[i, KS] * (zs - zu)
     x = zu - zs
     xdot = vu - vs
     f_bump = 0.0
     p_diss = 0.0
-    if p[BUMPSTOP_ON] != 0.0:
-        f_bump = bs.bumpstop_force(x, xdot, p, BS0)
+    if p[i, BUMPSTOP_ON] != 0.0:
+        f_bump = bs.bumpstop_force(x, xdot, p, i, BS0)
         if f_bump != 0.0:
-            p_diss += (f_bump - bs.bumpstop_force(x, 0.0, p, BS0)) * xdot
-    fn = p[FRICTION_N]
-    v0 = p[FRICTION_V0]
-    if p[TM_ON] != 0.0:
-        k = p[K_TM]
-        c = p[C_TM]
-        u = solve_damper_velocity(k * (zs - zn), vs - vu, c, vel, force, fn, v0, u_guess)
+            p_diss += (f_bump - bs.bumpstop_force(x, 0.0, p, i, BS0)) * xdot
+    fn = p[i, FRICTION_N]
+    v0 = p[i, FRICTION_V0]
+    if p[i, TM_ON] != 0.0:
+        k = p[i, K_TM]
+        c = p[i, C_TM]
+        u = solve_damper_velocity(k * (zs - zn), vs - vu, c, vel, force, i, fn, v0, u_guess)
         vn = vu + u
         f_damper = k * (zs - zn) + c * (vs - vn)
         p_diss += c * (vs - vn) * (vs - vn)
         dzn = vn
     else:
         u = vs - vu
-        f_damper = damper_force(u, vel, force) + friction_force(u, fn, v0)
+        fd, _, _ = damper_force_slope(u, vel, force, i, vel.shape[1] // 2)
+        ff, _ = friction_force_slope(u, fn, v0)
+        f_damper = fd + ff
         dzn = vs
     p_diss += f_damper * u
     defl = zr - zu
     rate = vr - vu
-    f_tyre = tyre_force(p[TYRE_PRELOAD], defl, rate, p[KT], p[CT])
-    f_el = p[TYRE_PRELOAD] + p[KT] * defl
+    f_tyre = tyre_force(p[i, TYRE_PRELOAD], defl, rate, p[i, KT], p[i, CT])
+    f_el = p[i, TYRE_PRELOAD] + p[i, KT] * defl
     if f_el < 0.0:
         f_el = 0.0
     p_diss += (f_tyre - f_el) * rate
     f_body = f_spring + f_bump - f_damper
-    f_wheel = -f_spring - f_bump + f_damper + f_tyre - p[MUS] * GRAVITY_MPS2
+    f_wheel = -f_spring - f_bump + f_damper + f_tyre - p[i, MUS] * GRAVITY_MPS2
     return f_body, f_wheel, dzn, u, f_damper, f_tyre, f_bump, f_spring, p_diss

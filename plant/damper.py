@@ -2,6 +2,8 @@
 
 Sign convention: damper velocity `v` > 0 is extension (rebound); the force is then
 positive (tension: it pulls body and wheel together). Compression gives negative force.
+Kernel functions take 2-D curve arrays (one row per corner) and a row index, so the hot
+loop makes no array views (each view costs reference counting).
 """
 
 from __future__ import annotations
@@ -10,6 +12,8 @@ import numpy as np
 from numba import njit
 
 from plant.params import DAMPER_TABLES, DamperTable
+
+N_POINTS = 15  # breakpoints per curve: 7 compression, the origin, 7 rebound
 
 
 def curve_arrays(
@@ -37,10 +41,10 @@ def curve_arrays(
 
 
 def linear_curve_arrays(c_ns_per_m: float) -> tuple[np.ndarray, np.ndarray]:
-    """A linear damper F = c v as a (trivial) breakpoint table."""
-    if not c_ns_per_m >= 0.0:
-        raise ValueError(f"linear damper coefficient must be >= 0 Ns/m, got {c_ns_per_m}")
-    vel = np.array([-1.0, 0.0, 1.0])
+    """A linear damper F = c v, on the same breakpoints as the thesis tables."""
+    if not c_ns_per_m > 0.0:
+        raise ValueError(f"linear damper coefficient must be > 0 Ns/m, got {c_ns_per_m}")
+    vel, _ = curve_arrays("nominal")
     return vel, c_ns_per_m * vel
 
 
@@ -51,59 +55,50 @@ def check_health(health: float) -> float:
 
 
 @njit(cache=True, nogil=True)
-def segment_from(v: float, vel: np.ndarray, i: int) -> int:
-    """Index i of the segment [vel[i], vel[i+1]] used for v, searched from a guess i.
+def segment_from(v: float, vel: np.ndarray, row: int, i: int) -> int:
+    """Index i of the segment [vel[row, i], vel[row, i+1]] holding v, searched from i.
 
-    The end segments extrapolate, so any v maps to 0 <= i <= len(vel) - 2.
+    The end segments extrapolate, so any v maps to 0 <= i <= n - 2.
     """
-    n = vel.shape[0]
+    n = vel.shape[1]
     if i < 0:
         i = 0
     elif i > n - 2:
         i = n - 2
-    while i < n - 2 and v > vel[i + 1]:
+    while i < n - 2 and v > vel[row, i + 1]:
         i += 1
-    while i > 0 and v < vel[i]:
+    while i > 0 and v < vel[row, i]:
         i -= 1
     return i
 
 
 @njit(cache=True, nogil=True)
-def damper_force(v: float, vel: np.ndarray, force: np.ndarray) -> float:
-    """Damper force (N) at velocity v (m/s), piecewise linear with end extrapolation."""
-    i = segment_from(v, vel, vel.shape[0] // 2)
-    slope = (force[i + 1] - force[i]) / (vel[i + 1] - vel[i])
-    return force[i] + slope * (v - vel[i])
+def damper_force_slope(v: float, vel: np.ndarray, force: np.ndarray, row: int, i0: int):
+    """(force N, slope Ns/m, segment) of curve `row` at velocity v, searching from i0."""
+    i = segment_from(v, vel, row, i0)
+    slope = (force[row, i + 1] - force[row, i]) / (vel[row, i + 1] - vel[row, i])
+    return force[row, i] + slope * (v - vel[row, i]), slope, i
 
 
 @njit(cache=True, nogil=True)
-def damper_force_slope(v: float, vel: np.ndarray, force: np.ndarray, i0: int):
-    """(force, slope, segment) at v, searching from segment i0."""
-    i = segment_from(v, vel, i0)
-    slope = (force[i + 1] - force[i]) / (vel[i + 1] - vel[i])
-    return force[i] + slope * (v - vel[i]), slope, i
+def friction_force_slope(v: float, force_n: float, smoothing_mps: float):
+    """(friction force, its derivative in v): F_f * v / sqrt(v^2 + v0^2).
 
-
-@njit(cache=True, nogil=True)
-def friction_force(v: float, force_n: float, smoothing_mps: float) -> float:
-    """Smoothed Coulomb friction at the strut sliding velocity."""
+    A smoothed Coulomb law like F_f * tanh(v / v0) (same slope F_f / v0 at zero, same
+    limits +-F_f), but needing only a square root, which keeps the inner loop fast.
+    """
     if force_n == 0.0:
-        return 0.0
-    return force_n * np.tanh(v / smoothing_mps)
-
-
-@njit(cache=True, nogil=True)
-def friction_slope(v: float, force_n: float, smoothing_mps: float) -> float:
-    if force_n == 0.0:
-        return 0.0
-    t = np.tanh(v / smoothing_mps)
-    return force_n * (1.0 - t * t) / smoothing_mps
+        return 0.0, 0.0
+    q = v * v + smoothing_mps * smoothing_mps
+    r = 1.0 / np.sqrt(q)
+    return force_n * v * r, force_n * smoothing_mps * smoothing_mps * r / q
 
 
 def force_n(
     v_mps: np.ndarray | float, table: DamperTable | str = "nominal", health: float = 1.0
 ) -> np.ndarray:
-    """Vectorised damper force for analysis and plots (same curve as the kernel)."""
+    """Vectorised damper force for analysis and plots (the kernel's own curve code)."""
     vel, force = curve_arrays(table, health)
+    v2, f2 = vel.reshape(1, -1), force.reshape(1, -1)
     v = np.atleast_1d(np.asarray(v_mps, dtype=np.float64))
-    return np.array([damper_force(float(x), vel, force) for x in v])
+    return np.array([damper_force_slope(float(x), v2, f2, 0, N_POINTS // 2)[0] for x in v])

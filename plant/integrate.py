@@ -20,6 +20,7 @@ MODEL_FULL = 1
 
 @njit(cache=True, nogil=True)
 def _rhs(model, y, params, vel, force, geom, zr, vr, dydt, aux, u_guess):
+    # zr, vr are row views of the half-step input: one view per stage, not per corner.
     if model == MODEL_FULL:
         model_full.rhs(y, params, vel, force, geom, zr, vr, dydt, aux, u_guess)
     else:

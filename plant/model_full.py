@@ -42,26 +42,25 @@ def rhs(y, params, vel, force, geom, zr, vr, dydt, aux, u_guess):
         vu = y[o + 1]
         zn = y[o + 2]
         fb, fw, dzn, u, fd, ft, fbs, fsp, pd = cn.corner_forces(
-            params[i], vel[i], force[i], zs, vs, zu, vu, zn, zr[i], vr[i], u_guess[i])
+            params, vel, force, i, zs, vs, zu, vu, zn, zr[i], vr[i], u_guess[i])
         u_guess[i] = u
         aux[i, cn.A_FBODY] = fb
         aux[i, cn.A_FWHEEL] = fw
         dydt[o] = vu
         dydt[o + 2] = dzn
         dydt[o + 3] = pd
-        a = aux[i]
-        a[cn.A_ZS] = zs
-        a[cn.A_VS] = vs
-        a[cn.A_ZU] = zu
-        a[cn.A_VU] = vu
-        a[cn.A_U] = u
-        a[cn.A_FD] = fd
-        a[cn.A_FT] = ft
-        a[cn.A_FB] = fbs
-        a[cn.A_ZN] = zn
-        a[cn.A_E] = y[o + 3]
-        a[cn.A_FS] = fsp
-        a[cn.A_ZR] = zr[i]
+        aux[i, cn.A_ZS] = zs
+        aux[i, cn.A_VS] = vs
+        aux[i, cn.A_ZU] = zu
+        aux[i, cn.A_VU] = vu
+        aux[i, cn.A_U] = u
+        aux[i, cn.A_FD] = fd
+        aux[i, cn.A_FT] = ft
+        aux[i, cn.A_FB] = fbs
+        aux[i, cn.A_ZN] = zn
+        aux[i, cn.A_E] = y[o + 3]
+        aux[i, cn.A_FS] = fsp
+        aux[i, cn.A_ZR] = zr[i]
     # Anti-roll bars: force k*(d_left - d_right) on the left wheel (up), opposite on the
     # left body, mirrored on the right; d = zs - zu is suspension extension.
     for axle in range(2):

@@ -17,7 +17,8 @@ N_STATE_PER_CORNER = 6
 def rhs(y, params, vel, force, zr, vr, dydt, aux, u_guess):
     """dy/dt for all corners; fills aux[i, :] with the corner's outputs.
 
-    u_guess[i] seeds the top-mount solve and receives the damper velocity.
+    zr, vr: (nc,) road elevation and rate. u_guess[i] seeds the top-mount solve and
+    receives the damper velocity.
     """
     nc = params.shape[0]
     for i in range(nc):
@@ -27,30 +28,30 @@ def rhs(y, params, vel, force, zr, vr, dydt, aux, u_guess):
         zu = y[o + 2]
         vu = y[o + 3]
         zn = y[o + 4]
-        p = params[i]
         fb, fw, dzn, u, fd, ft, fbs, fsp, pd = cn.corner_forces(
-            p, vel[i], force[i], zs, vs, zu, vu, zn, zr[i], vr[i], u_guess[i])
+            params, vel, force, i, zs, vs, zu, vu, zn, zr[i], vr[i], u_guess[i])
         u_guess[i] = u
-        acc_s = fb / p[cn.MS_ACTUAL] - GRAVITY_MPS2
-        acc_u = fw / p[cn.MUS]
+        acc_s = fb / params[i, cn.MS_ACTUAL] - GRAVITY_MPS2
+        acc_u = fw / params[i, cn.MUS]
         dydt[o] = vs
         dydt[o + 1] = acc_s
         dydt[o + 2] = vu
         dydt[o + 3] = acc_u
         dydt[o + 4] = dzn
         dydt[o + 5] = pd
-        a = aux[i]
-        a[cn.A_ZS] = zs
-        a[cn.A_VS] = vs
-        a[cn.A_ZU] = zu
-        a[cn.A_VU] = vu
-        a[cn.A_ACC_S] = acc_s
-        a[cn.A_ACC_U] = acc_u
-        a[cn.A_U] = u
-        a[cn.A_FD] = fd
-        a[cn.A_FT] = ft
-        a[cn.A_FB] = fbs
-        a[cn.A_ZN] = zn
-        a[cn.A_E] = y[o + 5]
-        a[cn.A_FS] = fsp
-        a[cn.A_ZR] = zr[i]
+        aux[i, cn.A_ZS] = zs
+        aux[i, cn.A_VS] = vs
+        aux[i, cn.A_ZU] = zu
+        aux[i, cn.A_VU] = vu
+        aux[i, cn.A_ACC_S] = acc_s
+        aux[i, cn.A_ACC_U] = acc_u
+        aux[i, cn.A_U] = u
+        aux[i, cn.A_FD] = fd
+        aux[i, cn.A_FT] = ft
+        aux[i, cn.A_FB] = fbs
+        aux[i, cn.A_ZN] = zn
+        aux[i, cn.A_E] = y[o + 5]
+        aux[i, cn.A_FS] = fsp
+        aux[i, cn.A_ZR] = zr[i]
+        aux[i, cn.A_FBODY] = fb
+        aux[i, cn.A_FWHEEL] = fw

@@ -121,7 +121,11 @@ class RoadTrack:
                     f"road position x_m={hi:.3f} m is beyond the end of the road track "
                     f"({self.length_m:.3f} m); generate a longer track"
                 )
-        return np.interp(x, self.x_m(), z)
+        # Uniform grid: index arithmetic instead of a search (the sim calls this per chunk).
+        u = x / self.dx_m
+        i = np.clip(np.floor(u), 0, self.n_samples - 2).astype(np.intp)
+        w = np.clip(u - i, 0.0, 1.0)
+        return z[i] * (1.0 - w) + z[i + 1] * w
 
 
 def isotropic_coherence(n_cycles_per_m: np.ndarray | float, track_width_m: float) -> np.ndarray:

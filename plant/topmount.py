@@ -5,7 +5,7 @@ Each evaluation solves the node's force balance for the damper velocity u:
 
     F_d(u) + F_f(u) = k (z_body - z_node) + c (v_body - v_wheel - u)
 
-The left side is strictly increasing in u (damper slopes > 0, tanh friction), the right
+The left side is strictly increasing in u (damper slopes > 0, smoothed friction), the right
 side decreasing, so the root is unique. Without friction the equation is piecewise
 linear and solved exactly segment by segment; with friction Newton's method starts from
 the caller's guess (the previous evaluation's u), falling back to a bracketed
@@ -16,49 +16,48 @@ from __future__ import annotations
 
 from numba import njit
 
-from plant.damper import damper_force_slope, friction_force, friction_slope
+from plant.damper import damper_force_slope, friction_force_slope
 
 NEWTON_TOL_MPS = 1e-10
 
 
 @njit(cache=True, nogil=True)
-def _solve_piecewise(rhs: float, c: float, vel, force, i0: int) -> float:
+def solve_piecewise(rhs: float, c: float, vel, force, row: int, i0: int) -> float:
     """u with damper_force(u) + c*u = rhs (exact: the left side is piecewise linear)."""
-    n = vel.shape[0]
+    n = vel.shape[1]
     i = min(max(i0, 0), n - 2)
     # g(vel[i]) = force[i] + c*vel[i] increases with i: walk to the segment holding rhs.
-    while i < n - 2 and force[i + 1] + c * vel[i + 1] < rhs:
+    while i < n - 2 and force[row, i + 1] + c * vel[row, i + 1] < rhs:
         i += 1
-    while i > 0 and force[i] + c * vel[i] > rhs:
+    while i > 0 and force[row, i] + c * vel[row, i] > rhs:
         i -= 1
-    slope = (force[i + 1] - force[i]) / (vel[i + 1] - vel[i]) + c
-    return vel[i] + (rhs - force[i] - c * vel[i]) / slope
+    slope = (force[row, i + 1] - force[row, i]) / (vel[row, i + 1] - vel[row, i]) + c
+    return vel[row, i] + (rhs - force[row, i] - c * vel[row, i]) / slope
 
 
 @njit(cache=True, nogil=True)
-def _g(u, rhs, c, vel, force, fn, v0, i0):
-    f, slope, i = damper_force_slope(u, vel, force, i0)
-    g = f + friction_force(u, fn, v0) + c * u - rhs
-    dg = slope + friction_slope(u, fn, v0) + c
-    return g, dg, i
+def _g(u, rhs, c, vel, force, row, fn, v0, i0):
+    f, slope, i = damper_force_slope(u, vel, force, row, i0)
+    ff, fslope = friction_force_slope(u, fn, v0)
+    return f + ff + c * u - rhs, slope + fslope + c, i
 
 
 @njit(cache=True, nogil=True)
-def solve_damper_velocity(k_zrel: float, v_rel: float, c: float, vel, force,
+def solve_damper_velocity(k_zrel: float, v_rel: float, c: float, vel, force, row: int,
                           friction_n: float, smoothing_mps: float, u_guess: float) -> float:
-    """Damper velocity u (m/s) from the series force balance.
+    """Damper velocity u (m/s) of curve `row` from the series force balance.
 
     k_zrel = k*(z_body - z_node), v_rel = v_body - v_wheel, c the bush damping, u_guess a
-    starting point (only its quality, not the answer, depends on it).
+    starting point (only the iteration count, not the answer, depends on it).
     """
     rhs = k_zrel + c * v_rel
-    mid = vel.shape[0] // 2
+    mid = vel.shape[1] // 2
     if friction_n == 0.0:
-        return _solve_piecewise(rhs, c, vel, force, mid)
+        return solve_piecewise(rhs, c, vel, force, row, mid)
     u = u_guess
     i = mid
-    for _ in range(6):
-        g, dg, i = _g(u, rhs, c, vel, force, friction_n, smoothing_mps, i)
+    for _ in range(8):
+        g, dg, i = _g(u, rhs, c, vel, force, row, friction_n, smoothing_mps, i)
         du = g / dg
         u -= du
         if abs(du) < NEWTON_TOL_MPS:
@@ -66,11 +65,11 @@ def solve_damper_velocity(k_zrel: float, v_rel: float, c: float, vel, force,
     # Slow convergence (a kink or the steep friction region): bracket and safeguard.
     # Friction is bounded by +-friction_n, so the root lies between the frictionless
     # solutions for rhs -+ friction_n.
-    lo = _solve_piecewise(rhs - friction_n, c, vel, force, mid)
-    hi = _solve_piecewise(rhs + friction_n, c, vel, force, mid)
+    lo = solve_piecewise(rhs - friction_n, c, vel, force, row, mid)
+    hi = solve_piecewise(rhs + friction_n, c, vel, force, row, mid)
     u = 0.5 * (lo + hi)
     for _ in range(100):
-        g, dg, i = _g(u, rhs, c, vel, force, friction_n, smoothing_mps, i)
+        g, dg, i = _g(u, rhs, c, vel, force, row, friction_n, smoothing_mps, i)
         if g > 0.0:
             hi = u
         else:

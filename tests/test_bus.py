@@ -7,7 +7,6 @@ import os
 import signal
 import socket
 import subprocess
-import sys
 import time
 from pathlib import Path
 from types import SimpleNamespace
@@ -20,6 +19,7 @@ from dbc import bus as canbus
 from dbc import codec
 from dbc.e2e import E2EReceiver, E2EStatus
 from plant.frames import iter_frames
+from tools.cmd_bench import SHOCKBENCH_CMD
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -181,7 +181,7 @@ def test_on_demand_server_in_process_and_bus_gone_error(clean_can_env, monkeypat
 def test_bus_command_serves_and_stops_on_sigterm(clean_can_env, monkeypatch) -> None:
     port = free_port()
     proc = subprocess.Popen(
-        [sys.executable, "-m", "tools.cli", "bus", "--port", str(port)],
+        [*SHOCKBENCH_CMD, "bus", "--port", str(port)],
         cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )
     try:

@@ -337,3 +337,57 @@ def test_status_invariants_hold_under_random_events(events: list[tuple[int, int,
             assert deb.pass_threshold <= m.debounce_s16[i] <= deb.fail_threshold
             assert 0 <= m.failed_cycles_u8[i] <= 255
     assert DtcManager(_cfg(confirm=2, heal=2, age=3), snapshot=m.snapshot()) is not None
+
+
+def test_documented_timeline_with_default_parameters() -> None:
+    """The example table of docs/dtc.md, with default_config()."""
+    m = DtcManager()
+    rows = []
+
+    def row() -> None:
+        rows.append((m.status_u8[0], m.debounce_s16[0], m.failed_cycles_u8[0],
+                     m.healing_cycles_u8[0], m.aging_cycles_u8[0], int(m.amber_lamp())))
+
+    row()
+    m.step(ALL_NC, SENS_OK, (P,) * 4)
+    row()
+    for _ in range(3):
+        m.step(_damper(0, PF), SENS_OK, (P,) * 4)
+        row()
+    m.set_ignition(False)
+    row()
+    m.set_ignition(True)
+    row()
+    m.step(ALL_NC, SENS_OK, (P,) * 4)
+    for _ in range(3):
+        m.step(_damper(0, PP), SENS_OK, (P,) * 4)
+    row()
+    m.set_ignition(False)
+    row()
+    for _ in range(2):
+        m.set_ignition(True)
+        m.step(_damper(0, P), SENS_OK, (P,) * 4)
+        m.set_ignition(False)
+        row()
+    for _ in range(37):
+        m.set_ignition(True)
+        m.step(_damper(0, P), SENS_OK, (P,) * 4)
+        m.set_ignition(False)
+    row()
+    m.clear()
+    row()
+    assert rows == [
+        (0x50, 0, 0, 0, 0, 0),
+        (0x50, 0, 0, 0, 0, 0),
+        (0x50, 1, 0, 0, 0, 0),
+        (0x50, 2, 0, 0, 0, 0),
+        (0xAF, 3, 1, 0, 0, 1),
+        (0xAF, 3, 1, 0, 0, 1),
+        (0xED, 0, 1, 0, 0, 1),
+        (0xAC, -3, 1, 0, 0, 1),
+        (0xA8, -3, 0, 1, 1, 1),
+        (0xA8, -3, 0, 2, 2, 1),
+        (0x28, -3, 0, 3, 3, 0),
+        (0x20, -3, 0, 0, 0, 0),
+        (0x50, 0, 0, 0, 0, 0),
+    ]

@@ -104,6 +104,11 @@ def test_elevation_interpolates_and_rejects_beyond_end() -> None:
     track = RoadTrack(dx_m=0.5, left_m=np.array([0.0, 1.0, 3.0]), right_m=np.zeros(3))
     np.testing.assert_allclose(track.elevation_m("left", np.array([0.25, 0.75, 1.0])),
                                [0.5, 2.0, 3.0])
+    road = generate_track("C", 50.0, seed=9)
+    x = np.random.default_rng(0).uniform(0.0, 50.0, 1000)
+    np.testing.assert_allclose(road.elevation_m("right", x),
+                               np.interp(x, road.x_m(), road.right_m), rtol=0, atol=1e-15)
+    assert road.elevation_m("left", 50.0) == pytest.approx(road.left_m[-1], abs=1e-15)
     with pytest.raises(ValueError, match="beyond the end"):
         track.elevation_m("left", np.array([1.01]))
     with pytest.raises(ValueError, match="before the track start"):

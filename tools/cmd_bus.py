@@ -58,12 +58,14 @@ def serve_config(args: argparse.Namespace) -> dict[str, Any] | None:
         raise CliError("--serve-channel/--serve-bitrate given without --serve-interface")
     if config["interface"] == "remote":
         raise CliError("--serve-interface remote would serve a bus that is itself remote")
-    config.setdefault("channel", canbus.VIRTUAL_CHANNEL if config["interface"] == "virtual" else None)
+    if config["interface"] == "virtual":
+        config.setdefault("channel", canbus.VIRTUAL_CHANNEL)
     # check the served bus opens before accepting clients
     try:
         can.Bus(**config).shutdown()
     except Exception as err:  # python-can backends raise many kinds
-        raise CliError(f"cannot open {config['interface']} {config.get('channel')}: {err}") from None
+        where = f"{config['interface']} {config.get('channel')}"
+        raise CliError(f"cannot open {where}: {err}") from None
     return config
 
 

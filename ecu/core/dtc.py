@@ -216,7 +216,7 @@ def default_config() -> DtcConfig:
 
 
 class DtcEntry(NamedTuple):
-    index: int
+    table_index: int
     kind: DtcKind
     corner: int
     code: int

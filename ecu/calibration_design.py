@@ -1,0 +1,138 @@
+"""Offline design of the integer calibration from documented vehicle data (floats, numpy).
+
+Used by `shockbench calibrate` and by the float reference; never imported by ecu/core.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import signal
+
+from dbc import ACCEL_LSB_MPS2
+from ecu.core.calibration import Calibration
+
+FS_HZ = 200
+T_S = 1.0 / FS_HZ
+IN_SHIFT = 8
+#: m/s of relative velocity per q8v unit (counts x samples x 2**8).
+MPS_PER_Q8V = ACCEL_LSB_MPS2 * T_S / (1 << IN_SHIFT)
+#: m of relative displacement per q8x unit.
+M_PER_Q8X = ACCEL_LSB_MPS2 * T_S * T_S / (1 << IN_SHIFT)
+GRAVITY_MPS2 = 9.80665
+
+
+@dataclass(frozen=True)
+class VehicleData:
+    """The documented vehicle calibration data (thesis Tables 3.1, 3.2; design values)."""
+
+    velocity_mps: tuple[float, ...] = (0.05, 0.1, 0.3, 0.6, 1.0, 1.2, 1.5)
+    rebound_n: tuple[float, ...] = (421, 735, 1303, 1649, 2127, 2362, 2744)
+    compression_n: tuple[float, ...] = (284, 343, 461, 627, 862, 1000, 1196)
+    ks_n_per_m: tuple[float, float, float, float] = (28_000.0, 28_000.0, 26_000.0, 26_000.0)
+    ms_design_kg: tuple[float, float, float, float] = (566.0, 566.0, 480.0, 480.0)
+    free_travel_m: float = 0.027  # spring-only compression before the bumpstop
+    stop_margin_m: float = 0.003
+    ms_min_kg: float = 430.0  # plausible sprung mass per corner, below: on the stop
+    ms_max_kg: float = 655.0  # above: static position within the stop margin
+    friction_v0_mps: float = 0.005
+    lp_hz: float = 20.0
+    bp_shift: int = 7  # HP1 corner ~ 0.25 Hz
+    vrel_min_mps: float = 0.004
+    worn: float = 0.80
+    ok: float = 0.85
+
+
+def nominal_force_n(v_mps: np.ndarray, vd: VehicleData) -> np.ndarray:
+    """Nominal damper force (compression positive), linear interpolation, extrapolated."""
+    vt = np.concatenate([[0.0], vd.velocity_mps])
+    fc = np.concatenate([[0.0], vd.compression_n])
+    fr = np.concatenate([[0.0], vd.rebound_n])
+    v = np.asarray(v_mps, float)
+    av = np.abs(v)
+
+    def interp(tab: np.ndarray) -> np.ndarray:
+        out = np.interp(av, vt, tab)
+        hi = av > vt[-1]
+        out[hi] = tab[-1] + (av[hi] - vt[-1]) * (tab[-1] - tab[-2]) / (vt[-1] - vt[-2])
+        return out
+
+    return np.where(v >= 0, interp(fc), -interp(fr))
+
+
+def linear_slope_ns_per_m(vd: VehicleData) -> float:
+    """c0: least-squares slope of the nominal curve for a 0.06 m/s rms Gaussian velocity."""
+    v = np.linspace(-0.25, 0.25, 2001)
+    w = np.exp(-0.5 * (v / 0.06) ** 2)
+    return float(np.sum(w * v * nominal_force_n(v, vd)) / np.sum(w * v * v))
+
+
+def design(vd: VehicleData | None = None) -> Calibration:
+    vd = vd or VehicleData()
+    c0 = linear_slope_ns_per_m(vd)
+    b, a = signal.butter(2, vd.lp_hz, fs=FS_HZ)
+    post = 1
+    sc = float(1 << (31 - post))
+    lp = tuple(int(round(x * sc)) for x in (b[0], b[1], b[2], -a[1], -a[2]))
+    # Remainder table in q8v: R(v) = (F(v) - c0 v) / c0, at the curve's breakpoints.
+    vt = np.concatenate([[0.0], vd.velocity_mps])
+    vq = np.round(vt / MPS_PER_Q8V).astype(np.int64)
+    vsec = vq * MPS_PER_Q8V
+    rc = (nominal_force_n(vsec, vd) - c0 * vsec) / c0 / MPS_PER_Q8V
+    rr = -(nominal_force_n(-vsec, vd) + c0 * vsec) / c0 / MPS_PER_Q8V  # value at -v, sign +
+    def slopes(r: np.ndarray) -> list[int]:
+        s = np.diff(r) / np.diff(vq)
+        s = np.concatenate([s, [s[-1]]])
+        return [int(round(x * 65536)) for x in s]
+    reg_x, reg_d = 7, 2
+    ks = np.array(vd.ks_n_per_m)
+    gain_h = ks * T_S * 2.0 ** (reg_x - reg_d) / c0
+    ms_gain = ks * T_S * T_S * 2.0 ** reg_x / 2.0  # ms = ms_gain / theta_X (per corner)
+    travel_per_kg = GRAVITY_MPS2 / ks / M_PER_Q8X
+    fric_gain = (1 << 14) / (vd.friction_v0_mps / MPS_PER_Q8V)
+    return Calibration(
+        sample_rate_hz=FS_HZ,
+        bp_shift=vd.bp_shift,
+        in_shift=IN_SHIFT,
+        lp_stage_q31=lp,  # type: ignore[arg-type]
+        lp_post_shift=post,
+        vel_shift_start=5,
+        vel_shift_final=11,
+        vel_gear_ticks=200,
+        reg_shift_x=reg_x,
+        reg_shift_d=reg_d,
+        reg_shift_f=0,
+        reg_shift_a=1,
+        reg_limit=(1 << 21) - 1,
+        rem_v_q8v=tuple(int(x) for x in vq),
+        rem_comp_q8v=tuple(int(round(x)) for x in rc),
+        rem_reb_q8v=tuple(int(round(x)) for x in rr),
+        rem_slope_comp_q16=tuple(slopes(rc)),
+        rem_slope_reb_q16=tuple(slopes(rr)),
+        fric_gain_q16=int(round(fric_gain * 65536)),
+        solve_period_ticks=200,
+        forget_shift=6,
+        ridge_q30=1 << 10,
+        warmup_ticks=12 * FS_HZ,
+        holdoff_ticks=FS_HZ,
+        health_gain_q16=tuple(int(round(g * 65536)) for g in gain_h),  # type: ignore[arg-type]
+        ms_design_kg=tuple(int(round(m)) for m in vd.ms_design_kg),  # type: ignore[arg-type]
+        ms_gain_q16=tuple(int(round(g * 65536)) for g in ms_gain),  # type: ignore[arg-type]
+        travel_per_kg_q8x=tuple(int(round(t)) for t in travel_per_kg),  # type: ignore[arg-type]
+        free_travel_q8x=tuple(int(round(vd.free_travel_m / M_PER_Q8X)) for _ in range(4)),  # type: ignore[arg-type]
+        stop_margin_q8x=int(round(vd.stop_margin_m / M_PER_Q8X)),
+        ms_min_kg=int(round(vd.ms_min_kg)),
+        ms_max_kg=int(round(vd.ms_max_kg)),
+        wheel_clip_raw=32000,
+        body_clip_raw=32000,
+        vrel_min_q8v=int(round(vd.vrel_min_mps / MPS_PER_Q8V)),
+        vrel_rms_shift=10,
+        vrel_out_gain_q16=int(round(MPS_PER_Q8V * 1000 * 64 * 65536)),
+        worn_q15=int(round(vd.worn * 32768)),
+        ok_q15=int(round(vd.ok * 32768)),
+        conf_min_halfpct=160,
+        conf_spread_ref_q15=int(round(0.10 * 32768)),
+        conf_ticks_full=60 * FS_HZ,
+        rough_ticks_hold=10 * FS_HZ,
+    )

@@ -1,0 +1,106 @@
+"""The ECU's calibration: integer tables only (generated offline by `shockbench calibrate`).
+
+Units used in the field names (see docs/estimator.md for the derivations):
+- ``_q8c``: accelerometer counts (Q4.11 g) scaled by 2**8; ``_q8v`` velocity in counts x
+  samples x 2**8 (the unit of the integrated relative acceleration); ``_q8x`` displacement in
+  counts x samples**2 x 2**8.
+- ``_shift``: a power-of-two exponent; ``_ticks``: 200 Hz samples; ``_q15`` fraction of one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+N_CORNERS = 4
+N_REGRESSORS = 10  # per axle: X_L X_R D_L D_R F_L F_R A_L A_R Xother Dother
+REM_POINTS = 8  # breakpoints of the damper remainder table per direction (incl. 0)
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """Every constant of the ECU core, as ints. Raises ``ValueError`` on an impossible table."""
+
+    sample_rate_hz: int
+    # Band-pass: leaky pole p = 1 - 2**-bp_shift in every HP1 / integrator stage.
+    bp_shift: int
+    in_shift: int  # a_rel and body counts are scaled by 2**in_shift before filtering
+    lp_stage_q31: tuple[int, int, int, int, int]  # b0 b1 b2 -a1 -a2, CMSIS order
+    lp_post_shift: int
+    # Velocity estimate for the nonlinear remainder: double high-pass, gear-shifted corner.
+    vel_shift_start: int
+    vel_shift_final: int
+    vel_gear_ticks: int  # ticks between raising the velocity shift by one
+    # Regressor scaling (right shifts applied before the normal-equation products).
+    reg_shift_x: int
+    reg_shift_d: int
+    reg_shift_f: int
+    reg_shift_a: int
+    reg_limit: int  # regressors saturate at +-reg_limit (counted)
+    # Damper remainder R(v) = (F_nom(v) - c0*v)/c0 in _q8v units, piecewise linear in v.
+    rem_v_q8v: tuple[int, ...]  # breakpoints >= 0, first 0, increasing
+    rem_comp_q8v: tuple[int, ...]  # remainder at +v (compression)
+    rem_reb_q8v: tuple[int, ...]  # remainder at -v (rebound), value at -v
+    rem_slope_comp_q16: tuple[int, ...]  # segment slopes, Q16 (last one extrapolates)
+    rem_slope_reb_q16: tuple[int, ...]
+    fric_gain_q16: int  # friction regressor sat(v * gain >> 16) in Q14, +-2**14
+    # Least squares: block forgetting every solve period, solve once per period.
+    solve_period_ticks: int
+    forget_shift: int  # R <- R - R >> forget_shift once per period
+    ridge_q30: int  # added to the normalised diagonal (Q30) before the solve
+    warmup_ticks: int  # no accumulation before this many valid ticks
+    holdoff_ticks: int  # no accumulation this long after a gate event (stop, clip, gap)
+    # Health: h = (theta_D / theta_X) * health_gain; Q16 gain per corner.
+    health_gain_q16: tuple[int, int, int, int]
+    # Load: ms_est = ms_gain / theta_X (kg); static travel change per kg.
+    ms_design_kg: tuple[int, int, int, int]
+    ms_gain_q16: tuple[int, int, int, int]  # ms_est_kg = (ms_gain_q16 / ratio_x) see docs
+    travel_per_kg_q8x: tuple[int, int, int, int]  # static compression per extra kg
+    free_travel_q8x: tuple[int, int, int, int]  # compression to bumpstop contact at design
+    stop_margin_q8x: int
+    ms_min_kg: int  # below: the spring term is stiffer than the spring (on the stop)
+    ms_max_kg: int  # above: static position too close to the stop
+    # Gating and verdicts.
+    wheel_clip_raw: int  # |wheel counts| >= this: road too rough (sensor full scale)
+    body_clip_raw: int
+    vrel_min_q8v: int  # relative-velocity rms below this: not enough excitation
+    vrel_rms_shift: int  # EMA shift of the v^2 mean
+    vrel_out_gain_q16: int  # VREL_RMS raw (1/64 mm/s) = rms_q8v * gain >> 16
+    worn_q15: int
+    ok_q15: int  # hysteresis: back to OK above this
+    conf_min_halfpct: int  # confident when at or above
+    conf_spread_ref_q15: int  # spread of h giving zero confidence
+    conf_ticks_full: int  # valid ticks for full data confidence
+    rough_ticks_hold: int  # ROAD_TOO_ROUGH shown this long after a clip
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            vals = v if isinstance(v, tuple) else (v,)
+            for x in vals:
+                if not isinstance(x, int) or isinstance(x, bool):
+                    raise ValueError(f"calibration {f.name}: {x!r} is not an int")
+        if self.sample_rate_hz != 200:
+            raise ValueError(f"calibration sample_rate_hz must be 200, got {self.sample_rate_hz}")
+        for name in ("bp_shift", "vel_shift_start", "vel_shift_final", "forget_shift"):
+            s = getattr(self, name)
+            if not 1 <= s <= 20:
+                raise ValueError(f"calibration {name} must be 1..20, got {s}")
+        if self.vel_shift_start > self.vel_shift_final:
+            raise ValueError("calibration vel_shift_start must not exceed vel_shift_final")
+        n = len(self.rem_v_q8v)
+        if n < 2 or self.rem_v_q8v[0] != 0 or any(
+                b <= a for a, b in zip(self.rem_v_q8v, self.rem_v_q8v[1:])):
+            raise ValueError("calibration rem_v_q8v must start at 0 and increase")
+        for name in ("rem_comp_q8v", "rem_reb_q8v", "rem_slope_comp_q16", "rem_slope_reb_q16"):
+            if len(getattr(self, name)) != n:
+                raise ValueError(f"calibration {name} needs {n} entries")
+        for name in ("health_gain_q16", "ms_design_kg", "ms_gain_q16", "travel_per_kg_q8x",
+                     "free_travel_q8x"):
+            if len(getattr(self, name)) != N_CORNERS:
+                raise ValueError(f"calibration {name} needs 4 entries (FL FR RL RR)")
+        if not 0 < self.ok_q15 < 65536 or not 0 < self.worn_q15 <= self.ok_q15:
+            raise ValueError("calibration needs 0 < worn_q15 <= ok_q15")
+        if self.solve_period_ticks < 2 or self.solve_period_ticks % 2:
+            raise ValueError("calibration solve_period_ticks must be even and >= 2")
+        if self.ms_min_kg >= self.ms_max_kg:
+            raise ValueError("calibration needs ms_min_kg < ms_max_kg")

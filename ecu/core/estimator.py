@@ -1,0 +1,358 @@
+"""Damper-health estimator: per-axle least squares on the body force balance (firmware).
+
+For each axle the roll-free body acceleration ``(a_L + a_R)/2`` is explained by the strut
+forces of both corners (spring, damper, friction, top-mount terms) plus the other axle's
+spring and damper sums (pitch coupling). Anti-roll bar forces cancel in that sum, the
+road does not appear, and the unknown sprung mass scales spring and damper coefficients
+alike, so ``health = Ks * theta_D / theta_X / c0`` is independent of load. Every regressor
+and the body acceleration pass the same band-pass ``L = LP * HP1**4``; the spring,
+linear-damper and top-mount regressors are exact filters of the measured relative
+acceleration (``X = LP HP1^2 I^2 a_rel``, differences of ``X``), only the nonlinear damper
+remainder and the friction sign come from a separately integrated velocity.
+See docs/estimator.md for the derivation, formats and cost.
+"""
+
+from __future__ import annotations
+
+from ecu.core.biquad import BiquadCascadeDf1Q31, BiquadCoeffsQ31
+from ecu.core.calibration import N_REGRESSORS, Calibration
+from ecu.core.fixmath import (
+    Q15_MAX,
+    Q31_MAX,
+    Q31_MIN,
+    SatCounter,
+    div_sat,
+    isqrt_u64,
+    rshift_round,
+    sat_q31,
+    sat_s64,
+)
+from ecu.core.linsolve import ratio_q16, solve_normal_q30
+
+# Corner states (DBC DAMPER_STATUS STATE value table).
+INIT = 0
+LEARNING = 1
+OK = 2
+WORN = 3
+NOT_ENOUGH_EXCITATION = 4
+ROAD_TOO_ROUGH = 5
+SENSOR_FAULT = 6
+NO_VERDICT_LOAD = 7
+
+N_CORNERS = 4
+AXLES = ((0, 1, 2, 3), (2, 3, 0, 1))  # own L, own R, other L, other R
+N_TRI = N_REGRESSORS * (N_REGRESSORS + 1) // 2
+_S64_HI = (1 << 63) - 1
+_S64_LO = -(1 << 63)
+
+
+def _hp4(st: list[int], x: int, k: int, half: int, sat: SatCounter) -> int:
+    """Four cascaded HP1 stages ``y = y - (y >> k) + x - x_prev`` (rounded shift), int32.
+
+    ``st`` = [y0, xp0, y1, xp1, y2, xp2, y3, xp3]. Scaling: unit gain above the corner,
+    <= 2 per stage on steps; stores saturate to int32 (counted).
+    """
+    i = 0
+    while i < 8:
+        y = st[i]
+        y = y - ((y + half) >> k) + x - st[i + 1]
+        if y > Q31_MAX or y < Q31_MIN:
+            y = sat_q31(y, sat)
+        st[i + 1] = x
+        st[i] = y
+        x = y
+        i += 2
+    return x
+
+
+class DamperEstimator:
+    """The estimator of all four corners. ``step`` once per 200 Hz tick (ints in)."""
+
+    def __init__(self, cal: Calibration) -> None:
+        self.cal = cal
+        self.sat = [SatCounter() for _ in range(N_CORNERS)]
+        coeffs = BiquadCoeffsQ31((cal.lp_stage_q31,), cal.lp_post_shift)
+        # X chain per corner: HP1, HP1, I, I, LP; X history.
+        self.xc = [[0] * 6 for _ in range(N_CORNERS)]  # y1 xp1 y2 xp2 i1 i2
+        self.lp_x = [BiquadCascadeDf1Q31(coeffs, self.sat[c]) for c in range(N_CORNERS)]
+        self.xh = [[0, 0, 0] for _ in range(N_CORNERS)]  # X[n], X[n-1], X[n-2]
+        # Velocity estimate (remainder, friction, gating, excitation).
+        self.vdc = [0] * N_CORNERS  # int64: mean * 2**vshift
+        self.vhp_prev = [0] * N_CORNERS
+        self.vhat_q8v = [0] * N_CORNERS
+        self.vshift = cal.vel_shift_start
+        self.vms = [0] * N_CORNERS  # mean of v^2 (EMA), q8v^2
+        # Band-pass of the remainder and friction regressors, and of the axle body accel.
+        self.bp_r = [[0] * 8 for _ in range(N_CORNERS)]
+        self.bp_f = [[0] * 8 for _ in range(N_CORNERS)]
+        self.lp_r = [BiquadCascadeDf1Q31(coeffs, self.sat[c]) for c in range(N_CORNERS)]
+        self.lp_f = [BiquadCascadeDf1Q31(coeffs, self.sat[c]) for c in range(N_CORNERS)]
+        self.bp_y = [[0] * 8 for _ in range(2)]
+        self.lp_y = [BiquadCascadeDf1Q31(coeffs, self.sat[2 * a]) for a in range(2)]
+        # Normal equations per axle.
+        self.rr = [[0] * N_TRI for _ in range(2)]
+        self.ry = [[0] * N_REGRESSORS for _ in range(2)]
+        self.n_acc = [0, 0]  # accumulated samples since the last solve
+        self.holdoff = [cal.warmup_ticks, cal.warmup_ticks]
+        self.ticks = 0
+        self.valid_ticks = [0, 0]  # accumulated (gated-in) ticks, saturating
+        self.rough_hold = [0] * N_CORNERS
+        # Per corner results.
+        self.health_q15 = [0] * N_CORNERS
+        self.h_ema_q15 = [0] * N_CORNERS
+        self.spread_q15 = [Q15_MAX] * N_CORNERS
+        self.n_est = [0] * N_CORNERS
+        self.ms_est_kg = [0] * N_CORNERS
+        self.conf_halfpct = [0] * N_CORNERS
+        self.vrel_rms_q8v = [0] * N_CORNERS
+        self.verdict = [LEARNING] * N_CORNERS
+        self.state = [INIT] * N_CORNERS
+        # Reciprocals for the confidence (computed once, off the sample path).
+        self._conf_data_q30 = div_sat(1, max(1, cal.conf_ticks_full), 30, 32)
+        self._conf_spread_q30 = div_sat(1, max(1, cal.conf_spread_ref_q15), 30, 32)
+        self._tri_i = [i for i in range(N_REGRESSORS) for _ in range(i, N_REGRESSORS)]
+        self._tri_j = [j for i in range(N_REGRESSORS) for j in range(i, N_REGRESSORS)]
+
+    # ------------------------------------------------------------------ per sample
+    def step(self, body_q4_11: tuple[int, ...], wheel_q4_11: tuple[int, ...],
+             ok: tuple[bool, ...]) -> None:
+        """One tick. Formats: inputs int16 counts; all state int32, sums int64."""
+        cal = self.cal
+        k = cal.bp_shift
+        half = 1 << (k - 1)
+        ins = cal.in_shift
+        vk = self.vshift
+        vhalf = 1 << (vk - 1)
+        self.ticks += 1
+        if vk < cal.vel_shift_final and self.ticks % cal.vel_gear_ticks == 0:
+            self.vshift = vk + 1
+            # the mean tracker holds mean * 2**shift: rescale so the mean is unchanged
+            for c in range(N_CORNERS):
+                self.vdc[c] = sat_s64(self.vdc[c] << 1, self.sat[c])
+        clipw = cal.wheel_clip_raw
+        clipb = cal.body_clip_raw
+        gate = [False, False, False, False]
+        xr = [0] * N_CORNERS
+        vr = [0] * N_CORNERS
+        ar = [0] * N_CORNERS
+        dr = [0] * N_CORNERS
+        fr = [0] * N_CORNERS
+        rem_v = cal.rem_v_q8v
+        nrem = len(rem_v)
+        for c in range(N_CORNERS):
+            sat = self.sat[c]
+            b = body_q4_11[c]
+            w = wheel_q4_11[c]
+            if not ok[c]:
+                gate[c] = True
+            if w >= clipw or w <= -clipw or b >= clipb or b <= -clipb:
+                gate[c] = True
+                self.rough_hold[c] = cal.rough_ticks_hold
+            elif self.rough_hold[c]:
+                self.rough_hold[c] -= 1
+            a = (w - b) << ins  # Q8c, < 2**25
+            # --- exact chain: X = LP HP1 HP1 I I a_rel
+            st = self.xc[c]
+            y1 = st[0] - ((st[0] + half) >> k) + a - st[1]
+            st[1] = a
+            y2 = st[2] - ((st[2] + half) >> k) + y1 - st[3]
+            st[3] = y1
+            i1 = st[4] - ((st[4] + half) >> k) + y2
+            i2 = st[5] - ((st[5] + half) >> k) + i1
+            if not (Q31_MIN <= y1 <= Q31_MAX and Q31_MIN <= y2 <= Q31_MAX
+                    and Q31_MIN <= i1 <= Q31_MAX and Q31_MIN <= i2 <= Q31_MAX):
+                y1, y2, i1, i2 = (sat_q31(y1, sat), sat_q31(y2, sat), sat_q31(i1, sat),
+                                  sat_q31(i2, sat))
+            st[0] = y1
+            st[2] = y2
+            st[4] = i1
+            st[5] = i2
+            x0 = self.lp_x[c].process_q31(i2)
+            h = self.xh[c]
+            x1 = h[0]
+            x2 = h[1]
+            h[1] = x1
+            h[0] = x0
+            xr[c] = x1
+            vr[c] = (x0 - x2) >> 1
+            ar[c] = x0 - 2 * x1 + x2
+            # --- velocity estimate: double high-pass, trapezoidal integration
+            # mean of a_rel, held as mean * 2**vk (int64) so no dead band at long shifts
+            dcacc = self.vdc[c]
+            dcacc = dcacc + a - ((dcacc + vhalf) >> vk)
+            self.vdc[c] = dcacc
+            ahp = a - ((dcacc + vhalf) >> vk)
+            v = self.vhat_q8v[c]
+            v = v - ((v + vhalf) >> vk) + ((ahp + self.vhp_prev[c]) >> 1)
+            self.vhp_prev[c] = ahp
+            if v > Q31_MAX or v < Q31_MIN:
+                v = sat_q31(v, sat)
+            self.vhat_q8v[c] = v
+            ms = self.vms[c]
+            self.vms[c] = ms + ((v * v - ms) >> cal.vrel_rms_shift)
+            # Stop proximity: dynamic compression plus the static shift from the load.
+            stat = 0
+            if self.n_est[c] >= 10:
+                stat = (self.ms_est_kg[c] - cal.ms_design_kg[c]) * cal.travel_per_kg_q8x[c]
+            # dynamic compression from the exact chain (band-passed X, q8x)
+            if x0 + stat > cal.free_travel_q8x[c] - cal.stop_margin_q8x:
+                gate[c] = True
+            # --- remainder R(v) (table) and friction sign, each through L
+            if v >= 0:
+                av = v
+                vals = cal.rem_comp_q8v
+                slopes = cal.rem_slope_comp_q16
+            else:
+                av = -v
+                vals = cal.rem_reb_q8v
+                slopes = cal.rem_slope_reb_q16
+            j = 1
+            while j < nrem and rem_v[j] <= av:
+                j += 1
+            j -= 1
+            rv = vals[j] + ((av - rem_v[j]) * slopes[j] >> 16)
+            if v < 0:
+                rv = -rv
+            rbp = self.lp_r[c].process_q31(_hp4(self.bp_r[c], rv, k, half, sat))
+            fv = (v * cal.fric_gain_q16) >> 16
+            if fv > 16384:
+                fv = 16384
+            elif fv < -16384:
+                fv = -16384
+            fbp = self.lp_f[c].process_q31(_hp4(self.bp_f[c], fv, k, half, sat))
+            dr[c] = vr[c] + rbp
+            fr[c] = fbp
+        # --- axles: body acceleration, gating, normal equations
+        sx = cal.reg_shift_x
+        sd = cal.reg_shift_d
+        sf = cal.reg_shift_f
+        sa = cal.reg_shift_a
+        lim = cal.reg_limit
+        for ax in range(2):
+            cl, cr, ol, orr = AXLES[ax]
+            yb = ((body_q4_11[cl] + body_q4_11[cr]) << ins) >> 1
+            yv = self.lp_y[ax].process_q31(_hp4(self.bp_y[ax], yb, k, half, self.sat[cl]))
+            if gate[cl] or gate[cr]:
+                self.holdoff[ax] = max(self.holdoff[ax], cal.holdoff_ticks)
+            if self.holdoff[ax] > 0:
+                self.holdoff[ax] -= 1
+            else:
+                phi = [xr[cl] >> sx, xr[cr] >> sx, dr[cl] >> sd, dr[cr] >> sd,
+                       fr[cl] >> sf, fr[cr] >> sf, ar[cl] >> sa, ar[cr] >> sa,
+                       (xr[ol] + xr[orr]) >> (sx + 1), (dr[ol] + dr[orr]) >> (sd + 1)]
+                for i in range(N_REGRESSORS):
+                    p = phi[i]
+                    if p > lim or p < -lim:
+                        phi[i] = lim if p > 0 else -lim
+                        self.sat[cl].hit()
+                if yv > lim or yv < -lim:
+                    yv = lim if yv > 0 else -lim
+                    self.sat[cl].hit()
+                rr = self.rr[ax]
+                ry = self.ry[ax]
+                t = 0
+                for i in range(N_REGRESSORS):
+                    p = phi[i]
+                    ry[i] += p * yv
+                    for j in range(i, N_REGRESSORS):
+                        rr[t] += p * phi[j]
+                        t += 1
+                self.n_acc[ax] += 1
+                if self.valid_ticks[ax] < 0x7FFFFFFF:
+                    self.valid_ticks[ax] += 1
+            if self.ticks % cal.solve_period_ticks == ax * (cal.solve_period_ticks >> 1):
+                self._solve(ax)
+        self._update_states()
+
+    # ------------------------------------------------------------------ once per second
+    def _solve(self, ax: int) -> None:
+        """Forget, solve, update health/load/confidence of the axle's two corners."""
+        cal = self.cal
+        cl, cr = AXLES[ax][0], AXLES[ax][1]
+        sat = self.sat[cl]
+        rr = self.rr[ax]
+        ry = self.ry[ax]
+        kf = cal.forget_shift
+        for t in range(N_TRI):
+            v = rr[t]
+            if v > _S64_HI or v < _S64_LO:
+                v = sat_s64(v, sat)
+            rr[t] = v - rshift_round(v, kf)
+        for i in range(N_REGRESSORS):
+            v = ry[i]
+            if v > _S64_HI or v < _S64_LO:
+                v = sat_s64(v, sat)
+            ry[i] = v - rshift_round(v, kf)
+        n_new = self.n_acc[ax]
+        self.n_acc[ax] = 0
+        for c in (cl, cr):
+            ms = self.vms[c]
+            self.vrel_rms_q8v[c] = isqrt_u64(ms if ms > 0 else 0)
+        if n_new == 0 or self.valid_ticks[ax] < cal.solve_period_ticks:
+            return
+        th, e, e_r = solve_normal_q30(rr, ry, N_REGRESSORS, cal.ridge_q30, sat)
+        for side, c in ((0, cl), (1, cr)):
+            ix = side
+            idd = 2 + side
+            if th[ix] <= 0:
+                continue  # no spring term yet: nothing to normalise by
+            ratio = ratio_q16(th[idd], th[ix], e[ix] - e[idd], self.sat[c])
+            hq = (ratio * cal.health_gain_q16[c] + (1 << 16)) >> 17
+            hq = 0 if hq < 0 else (65535 if hq > 65535 else hq)
+            self.health_q15[c] = hq
+            ms_q4 = ratio_q16(cal.ms_gain_q16[c], th[ix], 30 + e[ix] - e_r - 28, self.sat[c])
+            self.ms_est_kg[c] = (ms_q4 + 8) >> 4 if ms_q4 > 0 else 0
+            if self.n_est[c] == 0:
+                self.h_ema_q15[c] = hq
+            else:
+                self.h_ema_q15[c] += (hq - self.h_ema_q15[c]) >> 3
+                dev = hq - self.h_ema_q15[c]
+                dev = -dev if dev < 0 else dev
+                self.spread_q15[c] += (dev - self.spread_q15[c]) >> 3
+            if self.n_est[c] < 0x7FFF:
+                self.n_est[c] += 1
+            # Confidence = data fraction x (1 - spread / reference), in 0.5 % steps.
+            vt = self.valid_ticks[ax]
+            vt = vt if vt < cal.conf_ticks_full else cal.conf_ticks_full
+            data_q15 = (vt * self._conf_data_q30) >> 15
+            sp = self.spread_q15[c] * self._conf_spread_q30 >> 15
+            sp_q15 = 32768 - sp if sp < 32768 else 0
+            self.conf_halfpct[c] = (data_q15 * sp_q15 * 200) >> 30
+
+    def _update_states(self) -> None:
+        cal = self.cal
+        for c in range(N_CORNERS):
+            if self.ticks < cal.warmup_ticks:
+                s = INIT
+            elif self.rough_hold[c]:
+                s = ROAD_TOO_ROUGH
+            elif self.n_est[c] and (self.ms_est_kg[c] < cal.ms_min_kg
+                                    or self.ms_est_kg[c] > cal.ms_max_kg):
+                s = NO_VERDICT_LOAD
+            elif self.vrel_rms_q8v[c] < cal.vrel_min_q8v:
+                s = NOT_ENOUGH_EXCITATION
+            elif self.conf_halfpct[c] < cal.conf_min_halfpct:
+                s = LEARNING
+            else:
+                h = self.h_ema_q15[c]
+                v = self.verdict[c]
+                if h < cal.worn_q15:
+                    v = WORN
+                elif h > cal.ok_q15:
+                    v = OK
+                elif v not in (OK, WORN):
+                    v = WORN if h < ((cal.worn_q15 + cal.ok_q15) >> 1) else OK
+                self.verdict[c] = v
+                s = v
+            self.state[c] = s
+
+    # ------------------------------------------------------------------ outputs
+    def vrel_rms_raw(self, c: int) -> int:
+        """VREL_RMS signal raw value (1/64 mm/s), saturated to 16 bits."""
+        v = (self.vrel_rms_q8v[c] * self.cal.vrel_out_gain_q16) >> 16
+        return v if v < 0xFFFF else 0xFFFF
+
+    def reported_health_q15(self, c: int) -> int:
+        """HEALTH signal: the smoothed estimate (Q1.15 unsigned, 0 before the first solve)."""
+        h = self.h_ema_q15[c]
+        return 0 if h < 0 else (0xFFFF if h > 0xFFFF else h)

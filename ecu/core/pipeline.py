@@ -1,0 +1,115 @@
+"""EcuCore: the firmware's one entry point. Ticks in (ints), corner status and DTCs out.
+
+Per tick: plausibility monitors -> DTC manager (sensor and load DTCs), the damper
+estimator, and once per estimator window (1 s) each corner's damper verdict
+(PREFAILED when confidently worn, PREPASSED when confidently OK, else NOT_COMPLETE, which
+freezes the Dem debounce counter). A corner whose sensors are failing shows SENSOR_FAULT.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+from ecu.core.calibration import Calibration
+from ecu.core.dtc import DTC_CODES, DtcManager, Report
+from ecu.core.estimator import (
+    NO_VERDICT_LOAD,
+    OK,
+    SENSOR_FAULT,
+    WORN,
+    DamperEstimator,
+)
+from ecu.core.plausibility import PlausibilityBank
+
+_NC = int(Report.NOT_COMPLETE)
+_PP = int(Report.PREPASSED)
+_PF = int(Report.PREFAILED)
+_NO_DAMPER = (_NC, _NC, _NC, _NC)
+
+
+class CoreInput(NamedTuple):
+    tick: int  # 200 Hz sample ticks (unwrapped)
+    body_q4_11: tuple[int, int, int, int]  # FL, FR, RL, RR raw counts
+    wheel_q4_11: tuple[int, int, int, int]
+    sample_ok: tuple[bool, bool, bool, bool]  # frame present for this tick and E2E-valid
+    speed_q9_7: int  # latest VEHICLE_SPEED raw, -1 if unknown
+
+
+class CornerStatus(NamedTuple):
+    state: int
+    health_q15: int
+    confidence_halfpct: int
+    saturation_count: int
+    vrel_rms_q6_mmps: int
+
+
+class CoreOutput(NamedTuple):
+    corners: tuple[CornerStatus, CornerStatus, CornerStatus, CornerStatus]
+    dtc_codes: tuple[int, ...]  # 3-byte DTC codes, fixed table order
+    dtc_status: tuple[int, ...]  # ISO 14229-1 status bytes, same order
+    amber_lamp: bool
+
+
+class EcuCore:
+    """Pure, deterministic step function around the estimator and the event memory."""
+
+    def __init__(self, calibration: Calibration, dtc_snapshot: tuple[int, ...] | None = None):
+        if not isinstance(calibration, Calibration):
+            raise ValueError("EcuCore needs an ecu.core.calibration.Calibration")
+        self.cal = calibration
+        self.estimator = DamperEstimator(calibration)
+        self.plausibility = PlausibilityBank()
+        self.dtc = DtcManager(snapshot=dtc_snapshot)
+        self._last_body = [2048, 2048, 2048, 2048]
+        self._last_wheel = [2048, 2048, 2048, 2048]
+        self._period = calibration.solve_period_ticks
+
+    def start_operation_cycle(self) -> None:
+        self.dtc.start_operation_cycle()
+
+    def dtc_snapshot(self) -> tuple[int, ...]:
+        return self.dtc.snapshot()
+
+    def step(self, inp: CoreInput) -> CoreOutput:
+        ok = inp.sample_ok
+        body = list(inp.body_q4_11)
+        wheel = list(inp.wheel_q4_11)
+        for c in range(4):
+            if ok[c]:
+                self._last_body[c] = body[c]
+                self._last_wheel[c] = wheel[c]
+            else:  # hold the last sample; the estimator gates the axle
+                body[c] = self._last_body[c]
+                wheel[c] = self._last_wheel[c]
+        sensors = self.plausibility.step(inp.body_q4_11, inp.wheel_q4_11, ok)
+        est = self.estimator
+        est.step(tuple(body), tuple(wheel), ok)
+        window_end = est.ticks % self._period == 0
+        damper = list(_NO_DAMPER)
+        load = [_NC, _NC, _NC, _NC]
+        if window_end:
+            for c in range(4):
+                s = est.state[c]
+                if s == WORN:
+                    damper[c] = _PF
+                elif s == OK:
+                    damper[c] = _PP
+                if est.n_est[c]:
+                    load[c] = _PF if s == NO_VERDICT_LOAD else _PP
+        self.dtc.step(damper, sensors, load)
+        corners = []
+        for c in range(4):
+            s = est.state[c]
+            if not self.dtc.damper_enabled(c) and s != NO_VERDICT_LOAD:
+                s = SENSOR_FAULT if self._sensor_failing(c) else s
+            corners.append(CornerStatus(s, est.reported_health_q15(c), est.conf_halfpct[c],
+                                        est.sat[c].count, est.vrel_rms_raw(c)))
+        return CoreOutput(tuple(corners), DTC_CODES, self.dtc.status_bytes(),  # type: ignore[arg-type]
+                          self.dtc.amber_lamp())
+
+    def _sensor_failing(self, c: int) -> bool:
+        from ecu.core.dtc import SENSOR_KINDS, TF, N_CORNERS
+        for kind in SENSOR_KINDS:
+            if self.dtc.status_u8[int(kind) * N_CORNERS + c] & TF:
+                return True
+        return False

@@ -1,0 +1,197 @@
+"""ECU frame boundary and node: decode errors, tick alignment, output schedule."""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import can
+import pytest
+
+from dbc import codec
+from ecu import io
+from ecu.node import EcuNode, TickAligner
+from plant.frames import ignition_off_frame, iter_frames
+from tests.test_bus import synthetic_result
+
+# ---- ecu.io --------------------------------------------------------------------------------
+
+def test_decode_accel_raw_counts_and_named_errors() -> None:
+    frame = codec.encode("ACCEL_RR", {"BODY_ACCEL": -32768, "WHEEL_ACCEL": 32767,
+                                      "SAMPLE_TICK": 65535, "SENSOR_STATUS": 2}, 9)
+    s = io.decode_accel(frame)
+    assert s == io.AccelSample(3, 65535, -32768, 32767, 2)
+    assert all(isinstance(v, int) for v in s)
+    with pytest.raises(io.UnknownFrameError, match="0x110 is not an ACCEL"):
+        io.decode_accel(codec.encode("VEHICLE_SPEED", {"SPEED": 1}, 0))
+    short = can.Message(arbitration_id=0x103, data=bytes(frame.data[:6]), is_extended_id=False)
+    with pytest.raises(io.FrameLengthError, match="ACCEL_RR"):
+        io.decode_accel(short)
+    bad = can.Message(arbitration_id=0x103, data=bytes(frame.data), is_extended_id=False)
+    bad.data[4] ^= 0x01
+    with pytest.raises(io.E2ECrcError, match="ACCEL_RR"):
+        io.decode_accel(bad)
+    rx = io.Receivers()
+    io.decode_accel(frame, rx)
+    with pytest.raises(io.E2ECounterError, match="repeated"):
+        io.decode_accel(frame, rx)
+    jumped = codec.encode("ACCEL_RR", {"SAMPLE_TICK": 3, "SENSOR_STATUS": 0, "BODY_ACCEL": 0,
+                                       "WHEEL_ACCEL": 0}, (9 + 5) % 16)
+    with pytest.raises(io.E2ECounterError, match="jumped"):
+        io.decode_accel(jumped, rx)
+
+
+def test_encode_outputs_round_trip() -> None:
+    senders = io.Senders()
+    status = Status(3, 22938, 180, 2, 4321)
+    frames = [io.encode_damper_status(1, status, senders) for _ in range(17)]
+    assert [codec.decode(f).signals["COUNTER"] for f in frames] == [*range(16), 0]
+    s = codec.decode(frames[0]).signals
+    assert (s["STATE"], s["HEALTH"], s["CONFIDENCE"], s["SATURATION_COUNT"], s["VREL_RMS"]) == \
+        tuple(status)
+    dtc = codec.decode(io.encode_dtc_report(5, 0x5A0111, 0xAF, 40, True, senders)).signals
+    assert (dtc["DTC_INDEX"], dtc["DTC_CODE"], dtc["DTC_STATUS"], dtc["DTC_TOTAL"],
+            dtc["AMBER_LAMP"]) == (5, 0x5A0111, 0xAF, 40, 1)
+
+
+# ---- TickAligner ---------------------------------------------------------------------------
+
+def feed(aligner: TickAligner, samples: list[tuple[int, int]]) -> list:
+    out = []
+    for corner, tick in samples:
+        out += aligner.add(corner, tick % 65536, 100 * corner + tick, -tick)
+    return out
+
+
+def test_aligner_releases_complete_ticks_in_order_across_wrap() -> None:
+    a = TickAligner()
+    ticks = [65534 + k for k in range(5)]  # wraps 65535 -> 0
+    out = feed(a, [(c, t) for t in ticks for c in range(4)])
+    assert [t.tick for t in out] == ticks  # complete ticks go out at once, unwrapped
+    assert all(all(t.sample_ok) for t in out)
+    assert out[2].body_q4_11 == (65536, 65636, 65736, 65836)
+
+
+def test_aligner_missing_corner_and_gap() -> None:
+    a = TickAligner(window_ticks=2)
+    samples = [(c, t) for t in range(20) for c in range(4)
+               if not (t == 5 and c == 2) and not 10 <= t <= 12]
+    out = feed(a, samples) + a.flush()
+    assert [t.tick for t in out] == list(range(20))
+    assert out[5].sample_ok == (True, True, False, True)
+    for t in (10, 11, 12):
+        assert out[t].sample_ok == (False,) * 4
+    assert sum(not all(t.sample_ok) for t in out) == 4
+
+
+def test_aligner_late_duplicate_and_resync() -> None:
+    a = TickAligner(window_ticks=2, max_gap_ticks=50)
+    feed(a, [(c, t) for t in range(10) for c in range(4)])
+    assert feed(a, [(0, 3)]) == []  # late
+    feed(a, [(0, 10)])
+    feed(a, [(0, 10)])  # duplicate
+    assert (a.late_frames, a.duplicate_frames) == (1, 1)
+    out = feed(a, [(c, 5000) for c in range(4)])  # plant restarted far ahead
+    assert a.resyncs == 1
+    assert [t.tick for t in out] == [10, 5000]
+
+
+# ---- EcuNode with a recording core --------------------------------------------------------
+
+class Status(NamedTuple):
+    state: int
+    health_q15: int
+    confidence_halfpct: int
+    saturation_count: int
+    vrel_rms_q6_mmps: int
+
+
+class Output(NamedTuple):
+    corners: tuple
+    dtc_codes: tuple
+    dtc_status: tuple
+    amber_lamp: bool
+
+
+class Inp(NamedTuple):
+    tick: int
+    body_q4_11: tuple
+    wheel_q4_11: tuple
+    sample_ok: tuple
+    speed_q9_7: int
+
+
+class RecordingCore:
+    """Stands in for EcuCore: records inputs; DTC 2 fails from tick 300 on."""
+
+    N_DTC = 8
+
+    def __init__(self) -> None:
+        self.inputs: list[Inp] = []
+        self.cycles = 0
+
+    def step(self, inp: Inp) -> Output:
+        self.inputs.append(inp)
+        status = tuple(0x50 | (0x89 if i == 2 and inp.tick >= 300 else 0)
+                       for i in range(self.N_DTC))
+        corner = Status(2, 32768, 200, 0, inp.tick % 65536)
+        return Output((corner,) * 4, tuple(0x5A0000 + i for i in range(self.N_DTC)), status,
+                      inp.tick >= 300)
+
+    def start_operation_cycle(self) -> None:
+        self.cycles += 1
+
+    def dtc_snapshot(self) -> tuple[int, ...]:
+        return (len(self.inputs) >= 301,)
+
+
+def run_node(frames: list[can.Message]) -> tuple[RecordingCore, EcuNode, list, list]:
+    core = RecordingCore()
+    sent: list[can.Message] = []
+    saved: list[tuple[int, ...]] = []
+    node = EcuNode(core, sent.append, save_snapshot=saved.append, core_input=Inp,
+                   warn=lambda text: None)
+    for f in frames:
+        node.on_frame(f)
+    return core, node, sent, saved
+
+
+def test_node_steps_every_tick_and_schedules_outputs() -> None:
+    frames = list(iter_frames(synthetic_result(400)))
+    frames.append(ignition_off_frame(400))
+    core, node, sent, saved = run_node(frames)
+    assert [i.tick for i in core.inputs] == list(range(400))
+    assert all(all(i.sample_ok) for i in core.inputs)
+    # tick 0 completes before its VEHICLE_SPEED frame (sent after the ACCEL frames) arrives
+    assert core.inputs[0].speed_q9_7 == -1
+    assert all(i.speed_q9_7 == 80 * 128 for i in core.inputs[1:])
+    assert core.cycles == 1  # ignition on seen once
+    decoded = [codec.decode(m) for m in sent]
+    status = [d for d in decoded if d.name.startswith("DAMPER_STATUS")]
+    dtc = [d for d in decoded if d.name == "DTC_REPORT"]
+    # ticks 0, 20, ..., 380 plus the ignition-off report
+    assert len(status) == 4 * (20 + 1)
+    assert [d.signals["VREL_RMS"] for d in status if d.name == "DAMPER_STATUS_FL"][:3] == \
+        [0, 20, 40]
+    # all DTCs at tick 0 and 200, DTC 2 on change at tick 300, all at ignition off
+    assert len(dtc) == 8 + 8 + 1 + 8
+    change = dtc[16].signals
+    assert (change["DTC_INDEX"], change["DTC_STATUS"], change["AMBER_LAMP"]) == (2, 0xD9, 1)
+    assert saved == [(False,), (True,)]
+    assert node.summary()["errors"] == {}
+
+
+def test_node_flags_e2e_bad_and_missing_corners() -> None:
+    frames = list(iter_frames(synthetic_result(120)))
+    by_key = {(codec.decode(f).name, codec.decode(f).signals.get("SAMPLE_TICK")): i
+              for i, f in enumerate(frames)}
+    bad = frames[by_key[("ACCEL_RL", 50)]]
+    bad.data[3] ^= 0x40  # bit flip: CRC error
+    del frames[by_key[("ACCEL_FR", 100)]]  # lost frame
+    core, node, sent, _ = run_node(frames)
+    node.finish()
+    ok = {i.tick: i.sample_ok for i in core.inputs}
+    assert sorted(ok) == list(range(120))
+    assert ok[50] == (True, True, False, True)
+    assert ok[100] == (True, False, True, True)
+    assert sum(not all(v) for v in ok.values()) == 2
+    assert node.summary()["errors"] == {"E2ECrcError": 1}

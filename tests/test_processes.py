@@ -1,0 +1,130 @@
+"""Bus, plant, ECU and dashboard as separate OS processes over the loopback bus."""
+
+from __future__ import annotations
+
+import importlib.util
+import subprocess
+import threading
+import time
+from pathlib import Path
+
+import can
+import pytest
+
+from dbc import bus as canbus
+from dbc import codec
+from dbc.e2e import E2EReceiver, E2EStatus
+from tests.test_bus import clean_can_env, free_port  # noqa: F401
+from tools.cmd_bench import SHOCKBENCH_CMD
+
+REPO = Path(__file__).resolve().parents[1]
+HAVE_CORE = importlib.util.find_spec("ecu.core.pipeline") is not None
+HAVE_DASH = importlib.util.find_spec("tools.cmd_dash") is not None
+
+
+def spawn(argv: list[str], log: Path) -> subprocess.Popen[bytes]:
+    out = log.open("w")
+    return subprocess.Popen([*SHOCKBENCH_CMD, *argv], cwd=REPO, stdout=out, stderr=out,
+                            stdin=subprocess.DEVNULL)
+
+
+def wait_for(log: Path, marker: str, proc: subprocess.Popen[bytes], timeout_s: float) -> None:
+    deadline = time.monotonic() + timeout_s
+    while marker not in log.read_text():
+        assert proc.poll() is None, f"{log.name} exited early:\n{log.read_text()}"
+        assert time.monotonic() < deadline, f"{log.name}: no {marker!r}:\n{log.read_text()}"
+        time.sleep(0.05)
+
+
+def test_bus_plant_ecu_dash_processes(clean_can_env, monkeypatch, tmp_path) -> None:  # noqa: F811
+    port = free_port()
+    monkeypatch.setenv("CAN_INTERFACE", "remote")
+    monkeypatch.setenv("CAN_CHANNEL", canbus.default_url(port))
+    procs: dict[str, subprocess.Popen[bytes]] = {}
+    received: list[can.Message] = []
+    bus = None
+    stop = threading.Event()
+    try:
+        procs["bus"] = spawn(["bus", "--port", str(port)], tmp_path / "bus.log")
+        wait_for(tmp_path / "bus.log", "serving", procs["bus"], 20)
+        bus = canbus.open_bus(None, autostart=False)
+
+        def listen() -> None:
+            while not stop.is_set():
+                msg = bus.recv(0.1)
+                if msg is not None:
+                    received.append(msg)
+
+        listener = threading.Thread(target=listen, daemon=True)
+        listener.start()
+        if HAVE_CORE:
+            procs["ecu"] = spawn(["ecu", "--dtc-store", str(tmp_path / "dtc.json")],
+                                 tmp_path / "ecu.log")
+            wait_for(tmp_path / "ecu.log", "running on", procs["ecu"], 20)
+        if HAVE_DASH:
+            procs["dash"] = spawn(["dash", "--plain"], tmp_path / "dash.log")
+        time.sleep(1.0)
+        n_ticks = 3 * 200
+        plant = spawn(["plant", "--duration-s", "3", "--speedup", "3", "--road", "C",
+                       "--speed-kph", "80", "--health", "FL=0.7"], tmp_path / "plant.log")
+        procs["plant"] = plant
+        assert plant.wait(25) == 0, (tmp_path / "plant.log").read_text()
+        time.sleep(1.0)  # let the last frames and the ECU's final report arrive
+        for name in ("ecu", "dash"):
+            if name in procs:
+                procs[name].terminate()
+                assert procs[name].wait(10) == 0, (tmp_path / f"{name}.log").read_text()
+        stop.set()
+        listener.join(5)
+    finally:
+        stop.set()
+        canbus.shutdown_quietly(bus)
+        for proc in procs.values():
+            if proc.poll() is None:
+                proc.terminate()
+                try:
+                    proc.wait(5)
+                except subprocess.TimeoutExpired:
+                    proc.kill()
+                    proc.wait(5)
+
+    # every plant frame arrived, E2E-valid, counters and SAMPLE_TICK continuous per stream
+    streams: dict[str, list[dict[str, int]]] = {}
+    receivers: dict[str, E2EReceiver] = {}
+    for msg in received:
+        decoded = codec.decode(msg)
+        rx = receivers.setdefault(decoded.name, E2EReceiver(decoded.name))
+        assert rx.check(msg.data) is E2EStatus.OK, decoded.name
+        streams.setdefault(decoded.name, []).append(decoded.signals)
+    for corner in ("FL", "FR", "RL", "RR"):
+        assert [s["SAMPLE_TICK"] for s in streams[f"ACCEL_{corner}"]] == list(range(n_ticks))
+    assert len(streams["VEHICLE_SPEED"]) == n_ticks // 4
+    assert [s["IGNITION"] for s in streams["OPERATION_CYCLE"]] == [1] * (n_ticks // 20) + [0]
+    if HAVE_CORE:
+        # one DAMPER_STATUS per corner per 100 ms of sample time, plus the ignition-off report
+        for corner in ("FL", "FR", "RL", "RR"):
+            assert len(streams[f"DAMPER_STATUS_{corner}"]) >= n_ticks // 20
+        assert "DTC_REPORT" in streams
+    if HAVE_DASH:
+        assert (tmp_path / "dash.log").read_text().strip()
+    assert "ProcessLookupError" not in (tmp_path / "bus.log").read_text()
+
+
+@pytest.mark.skipif(not HAVE_CORE, reason="ecu.core.pipeline (EcuCore) not built yet")
+def test_bench_json(clean_can_env, monkeypatch, tmp_path) -> None:  # noqa: F811
+    import json
+
+    port = free_port()
+    monkeypatch.setenv("CAN_INTERFACE", "remote")
+    monkeypatch.setenv("CAN_CHANNEL", canbus.default_url(port))
+    proc = subprocess.run(
+        [*SHOCKBENCH_CMD, "bench", "--no-dash", "--json", "--duration-s", "6", "--speedup", "4",
+         "--run-dir", str(tmp_path / "run")],
+        cwd=REPO, capture_output=True, text=True, timeout=60,
+    )
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads(proc.stdout)
+    assert set(summary["corners"]) == {"FL", "FR", "RL", "RR"}
+    for v in summary["corners"].values():
+        assert v["state"] is not None and isinstance(v["service_damper"], bool)
+    assert not canbus.is_listening(port)  # the bench's bus child is gone

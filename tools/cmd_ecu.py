@@ -1,0 +1,139 @@
+"""`shockbench ecu`: the damper-health ECU as a process on the bus.
+
+Receives ACCEL_<C>, VEHICLE_SPEED and OPERATION_CYCLE, runs the integer firmware core
+(ecu.core EcuCore) per 200 Hz tick, sends DAMPER_STATUS_<C> every 100 ms of sample time and
+DTC_REPORT on change and every 1 s, and persists the DTC snapshot when it changes.
+SIGTERM / SIGINT: finish the pending ticks, send a last status, save, exit 0.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from dbc import bus as canbus
+from ecu import io
+from ecu.node import EcuNode
+from tools.cli import CliError
+from tools.signals import stop_on_signals
+
+IDLE_FLUSH_S = 0.2  # no frame for this long: release the pending ticks
+RX_FILTERS = [
+    {"can_id": min(io.ACCEL_IDS), "can_mask": 0x7FC, "extended": False},  # 0x100..0x103
+    {"can_id": io.SPEED_ID, "can_mask": 0x7FF, "extended": False},
+    {"can_id": io.CYCLE_ID, "can_mask": 0x7FF, "extended": False},
+]
+
+
+def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
+    parser = subparsers.add_parser(
+        "ecu", help="run the damper-health ECU on the bus",
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--calibration", type=Path, default=None, metavar="JSON",
+                        help="integer calibration tables (default ecu/calibration/default.json)")
+    parser.add_argument("--dtc-store", type=Path, default=None, metavar="FILE",
+                        help="where the DTC snapshot persists (default "
+                        "~/.shockbench/dtc_snapshot.json)")
+    parser.add_argument("--no-persist", action="store_true",
+                        help="start with a fresh DTC memory and save nothing")
+    parser.add_argument("--json", action="store_true", help="print the final summary as JSON")
+    canbus.add_bus_arguments(parser)
+    parser.set_defaults(run=run)
+    return parser
+
+
+def default_dtc_store() -> Path:
+    """The ECU's non-volatile DTC memory: ~/.shockbench/dtc_snapshot.json."""
+    return Path.home() / ".shockbench" / "dtc_snapshot.json"
+
+
+class SnapshotStore:
+    """The DTC memory file, through ecu.dtc_store (atomic writes, CRC-checked loads)."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+
+    def load(self) -> tuple[int, ...] | None:
+        from ecu.dtc_store import load_snapshot
+
+        result = load_snapshot(self.path)
+        if result.warning:
+            print(f"shockbench ecu: {self.path}: {result.warning}", file=sys.stderr)
+        return result.snapshot
+
+    def save(self, snapshot: tuple[int, ...]) -> None:
+        from ecu.dtc_store import save_snapshot
+
+        save_snapshot(self.path, snapshot)
+
+
+def build_core(args: argparse.Namespace, snapshot: tuple[int, ...] | None) -> Any:
+    """EcuCore from the calibration (integration point with ecu/core)."""
+    try:
+        from ecu.calibration_io import load_calibration
+        from ecu.core.pipeline import EcuCore
+    except ImportError as err:
+        raise CliError(f"the ECU core is not available ({err})") from None
+    if args.calibration is not None and not args.calibration.is_file():
+        raise CliError(f"--calibration {args.calibration}: no such file")
+    try:
+        calibration = load_calibration(args.calibration)
+    except (ValueError, KeyError, OSError) as err:
+        raise CliError(f"calibration {args.calibration or 'default'}: {err}") from None
+    return EcuCore(calibration, dtc_snapshot=snapshot)
+
+
+def run(args: argparse.Namespace) -> int:
+    store: SnapshotStore | None = None
+    snapshot = None
+    if not args.no_persist:
+        path = args.dtc_store or default_dtc_store()
+        if not path.parent.is_dir():
+            if args.dtc_store is not None:
+                raise CliError(f"--dtc-store {path}: directory {path.parent} does not exist")
+            path.parent.mkdir(parents=True, exist_ok=True)
+        store = SnapshotStore(path)
+        try:
+            snapshot = store.load()
+        except (ValueError, OSError) as err:
+            raise CliError(f"DTC store {path}: {err}") from None
+    core = build_core(args, snapshot)
+    try:
+        bus = canbus.open_bus(args, can_filters=RX_FILTERS)
+    except canbus.BusError as err:
+        raise CliError(str(err)) from None
+    node = EcuNode(core, bus.send, save_snapshot=store.save if store else None)
+    print(f"shockbench ecu: running on {bus.channel_info}", file=sys.stderr, flush=True)
+    status = 0
+    try:
+        with stop_on_signals() as stop, canbus.bus_errors(bus):
+            last_rx = time.monotonic()
+            while not stop.is_set():
+                msg = bus.recv(0.05)
+                if msg is not None:
+                    node.on_frame(msg)
+                    last_rx = time.monotonic()
+                elif time.monotonic() - last_rx > IDLE_FLUSH_S:
+                    node.on_idle()
+            node.finish()
+    except canbus.BusError as err:
+        print(f"shockbench ecu: error: {err}", file=sys.stderr)
+        status = 1
+        if store is not None:
+            node.send = lambda msg: None  # the bus is gone; still save the DTCs
+            node.finish()
+    finally:
+        canbus.shutdown_quietly(bus)
+    summary = node.summary()
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(f"shockbench ecu: stopped: {summary['ticks']} ticks, {summary['frames_in']} frames "
+              f"in, {summary['frames_out']} out, errors {summary['errors'] or 'none'}",
+              file=sys.stderr)
+    return status

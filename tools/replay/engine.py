@@ -1,0 +1,288 @@
+"""Replay: the live ECU's frame processing (`ecu.node.EcuNode`) over a log, without a bus.
+
+The frames of the log go, in file order, through the same receive filter the live process
+(`shockbench ecu`) sets on its bus, into the same `EcuNode` around the same `EcuCore`, built
+by the same function (`tools.cmd_ecu.build_core`), so a replay produces the frames the live
+ECU sent, bit for bit. The only live behaviour that depends on wall time, releasing pending
+ticks when no frame arrived for `IDLE_FLUSH_S`, is reproduced from the log's timestamps.
+Nothing here decodes inputs itself: E2E checks, gaps, late / duplicate samples and frames of
+unknown ids are the node's business, counted by it.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from os import PathLike
+from pathlib import Path
+from typing import Any
+
+import can
+
+from dbc import CORNERS, codec, load_database
+from ecu import io
+from ecu.node import EcuNode
+from tools.replay.logread import ReadStats, read_log
+
+STATUS_IDS: dict[int, int] = {
+    codec.message(f"DAMPER_STATUS_{c}").frame_id: i for i, c in enumerate(CORNERS)
+}
+DTC_ID = codec.message("DTC_REPORT").frame_id
+OUTPUT_IDS = frozenset((*STATUS_IDS, DTC_ID))
+STATE_NAMES: dict[int, str] = {
+    int(k): str(v)
+    for k, v in (codec.message("DAMPER_STATUS_FL").get_signal_by_name("STATE").choices or {}
+                 ).items()
+}
+VALID_ESTIMATE_STATES = frozenset(k for k, v in STATE_NAMES.items() if v in ("OK", "WORN"))
+CDTC = 0x08  # ISO 14229-1 confirmedDTC status bit
+HEALTH_ONE_Q15 = 1 << 15
+TICK_S = 1.0 / (1000 // codec.message("ACCEL_FL").cycle_time)
+KNOWN_IDS = frozenset((m.frame_id, m.is_extended_frame) for m in load_database().messages)
+
+
+def _rx_ids() -> frozenset[int]:
+    """Standard ids the live ECU's bus filters let through (python-can filter semantics:
+    ``(id ^ can_id) & can_mask == 0`` and the extended flag matches)."""
+    from tools.cmd_ecu import RX_FILTERS
+
+    return frozenset(
+        i for i in range(0x800)
+        if any((i ^ f["can_id"]) & f["can_mask"] == 0 and not f.get("extended", False)
+               for f in RX_FILTERS)
+    )
+
+
+def _idle_flush_s() -> float:
+    from tools.cmd_ecu import IDLE_FLUSH_S
+
+    return float(IDLE_FLUSH_S)
+
+
+def dtc_name(code: int) -> str:
+    """SAE J2012 text of a 3-byte ISO 14229 DTC, e.g. 0x5A0092 -> 'C1A00-92'."""
+    two = code >> 8
+    letter = "PCBU"[(two >> 14) & 3]
+    return f"{letter}{(two >> 12) & 3}{two & 0xFFF:03X}-{code & 0xFF:02X}"
+
+
+def damper_dtc_code(corner: int) -> int:
+    """The "service damper" DTC of corner 0..3 (the ECU's fixed DTC table)."""
+    from ecu.core.dtc import DtcKind, dtc_code
+
+    return dtc_code(DtcKind.DAMPER, corner)
+
+
+class _CoreTap:
+    """Passes every call to the core; counts ticks and sums the speed the core was given."""
+
+    def __init__(self, core: Any) -> None:
+        self.core = core
+        self.speed_sum_q9_7 = 0  # sum over ticks of the known speed, km/h * 128
+
+    def step(self, inp: Any) -> Any:
+        if inp.speed_q9_7 > 0:
+            self.speed_sum_q9_7 += inp.speed_q9_7
+        return self.core.step(inp)
+
+    def start_operation_cycle(self) -> None:
+        self.core.start_operation_cycle()
+
+    def dtc_snapshot(self) -> tuple[int, ...]:
+        return self.core.dtc_snapshot()  # type: ignore[no-any-return]
+
+    def distance_km(self) -> float:
+        return self.speed_sum_q9_7 / 128.0 * TICK_S / 3600.0
+
+
+@dataclass
+class CornerResult:
+    health_pct: float | None = None
+    state: str = "INIT"
+    service_damper: bool = False
+    confirmed_at_s: float | None = None
+    distance_km: float | None = None
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"health_pct": self.health_pct, "state": self.state,
+                "service_damper": self.service_damper, "confirmed_at_s": self.confirmed_at_s,
+                "distance_km": self.distance_km}
+
+
+@dataclass
+class ReplayResult:
+    """Everything a replay found; `as_json()` is what `shockbench replay --json` prints."""
+
+    stats: ReadStats
+    frames_used: int = 0
+    e2e_errors: int = 0
+    unknown_frames: int = 0  # ids the DBC does not know
+    frames_other: int = 0  # DBC frames the ECU does not receive (e.g. its own outputs)
+    log_start: float | None = None
+    log_duration_s: float = 0.0
+    corners: dict[str, CornerResult] = field(default_factory=dict)
+    dtcs: dict[int, dict[str, Any]] = field(default_factory=dict)  # by DTC_INDEX
+    amber_lamp: bool = False
+    distance_km: float = 0.0
+    node: dict[str, Any] = field(default_factory=dict)  # EcuNode.summary()
+    outputs: list[can.Message] = field(default_factory=list)  # the ECU's frames, in order
+    recorded_outputs: list[can.Message] = field(default_factory=list)  # ECU frames in the log
+    timeline: dict[str, list[tuple[float, float | None]]] = field(default_factory=dict)
+
+    def as_json(self) -> dict[str, Any]:
+        s = self.stats
+        return {
+            "file": s.path,
+            "frames_read": s.frames_read,
+            "frames_used": self.frames_used,
+            "e2e_errors": self.e2e_errors,
+            "malformed_lines": s.malformed_lines,
+            "first_malformed": s.first_bad,
+            "unknown_frames": self.unknown_frames,
+            "error_frames": s.error_frames,
+            "remote_frames": s.remote_frames,
+            "fd_frames": s.fd_frames,
+            "timestamps_backwards": s.timestamps_backwards,
+            "log_duration_s": round(self.log_duration_s, 6),
+            "distance_km": round(self.distance_km, 6),
+            "ticks": self.node.get("ticks", 0),
+            "ecu": self.node,
+            "corners": {c: r.as_dict() for c, r in self.corners.items()},
+            "dtcs": [self.dtcs[i] for i in sorted(self.dtcs)],
+            "amber_lamp": self.amber_lamp,
+        }
+
+
+class Replayer:
+    """Feeds frames to an EcuNode as the live process would; collects what it sends.
+
+    `feed(msg)` one frame at a time (file order); `finish()` ends the run like a stopped
+    ECU process and returns the result.
+    """
+
+    def __init__(self, core: Any, keep_outputs: bool = False, keep_recorded: bool = False,
+                 warn: Callable[[str], None] | None = None) -> None:
+        self.tap = _CoreTap(core)
+        self.node = EcuNode(self.tap, self._on_output, save_snapshot=None,
+                            warn=warn or (lambda text: None))
+        self.keep_outputs = keep_outputs
+        self.keep_recorded = keep_recorded
+        self.rx_ids = _rx_ids()
+        self.idle_flush_s = _idle_flush_s()
+        self.stats = ReadStats("")
+        self.result = ReplayResult(self.stats)
+        self.now = 0.0  # log time of the frame being processed (monotonic)
+        self.last_rx: float | None = None
+        self.fed = 0
+        self._damper_codes = {damper_dtc_code(c): c for c in range(len(CORNERS))}
+        self._last_status: list[tuple[int, int] | None] = [None] * len(CORNERS)
+
+    # ---- input ---------------------------------------------------------------------------
+    def feed(self, msg: can.Message) -> None:
+        r = self.result
+        ts = msg.timestamp
+        if r.log_start is None:
+            r.log_start = ts
+            self.now = ts
+        elif ts > self.now:
+            self.now = ts
+        if msg.is_error_frame:
+            return
+        arb = msg.arbitration_id
+        if not msg.is_extended_id and arb in self.rx_ids:
+            if self.last_rx is not None and ts - self.last_rx > self.idle_flush_s:
+                self.node.on_idle()  # the live ECU's receive timeout
+            self.last_rx = ts if self.last_rx is None or ts > self.last_rx else self.last_rx
+            self.fed += 1
+            self.node.on_frame(msg)
+        elif (arb, msg.is_extended_id) not in KNOWN_IDS:
+            r.unknown_frames += 1
+        else:
+            r.frames_other += 1
+            if self.keep_recorded and not msg.is_extended_id and arb in OUTPUT_IDS:
+                r.recorded_outputs.append(msg)
+
+    def feed_all(self, frames: Iterable[can.Message]) -> None:
+        for msg in frames:
+            self.feed(msg)
+
+    # ---- output --------------------------------------------------------------------------
+    def _on_output(self, msg: can.Message) -> None:
+        msg.timestamp = self.now
+        if self.keep_outputs:
+            self.result.outputs.append(msg)
+        signals = codec.decode(msg, check_crc=False).signals
+        t_s = self.now - (self.result.log_start or 0.0)
+        corner = STATUS_IDS.get(msg.arbitration_id)
+        if corner is not None:
+            state, health = signals["STATE"], signals["HEALTH"]
+            self._last_status[corner] = (state, health)
+            pct = health * 100.0 / HEALTH_ONE_Q15 if state in VALID_ESTIMATE_STATES else None
+            self.result.timeline.setdefault(CORNERS[corner], []).append((t_s, pct))
+            return
+        code, status = signals["DTC_CODE"], signals["DTC_STATUS"]
+        self.result.dtcs[signals["DTC_INDEX"]] = {
+            "index": signals["DTC_INDEX"], "code": dtc_name(code), "code_hex": f"0x{code:06X}",
+            "status": status, "status_hex": f"0x{status:02X}",
+            "confirmed": bool(status & CDTC),
+        }
+        self.result.amber_lamp = bool(signals["AMBER_LAMP"])
+        c = self._damper_codes.get(code)
+        if c is not None and status & CDTC:
+            cr = self.result.corners.setdefault(CORNERS[c], CornerResult())
+            if cr.confirmed_at_s is None:
+                cr.confirmed_at_s = round(t_s, 6)
+                cr.distance_km = round(self.tap.distance_km(), 6)
+
+    # ---- end -----------------------------------------------------------------------------
+    def finish(self) -> ReplayResult:
+        node = self.node
+        node.finish()
+        r = self.result
+        r.node = node.summary()
+        errors = r.node["errors"]
+        r.e2e_errors = sum(n for k, n in errors.items() if k.startswith("E2E"))
+        r.frames_used = (self.fed - sum(errors.values()) - r.node["late_frames"]
+                         - r.node["duplicate_frames"])
+        r.distance_km = self.tap.distance_km()
+        r.log_duration_s = self.now - r.log_start if r.log_start is not None else 0.0
+        seen = sorted(node.aligner.seen_corners)
+        corners: dict[str, CornerResult] = {}
+        for c in seen:
+            name = CORNERS[c]
+            cr = r.corners.get(name) or CornerResult()
+            last = self._last_status[c]
+            if last is not None:
+                state, health = last
+                cr.state = STATE_NAMES.get(state, str(state))
+                cr.health_pct = (round(health * 100.0 / HEALTH_ONE_Q15, 3)
+                                 if state in VALID_ESTIMATE_STATES else None)
+            code = damper_dtc_code(c)
+            final = [d for d in r.dtcs.values() if d["code_hex"] == f"0x{code:06X}"]
+            cr.service_damper = bool(final and final[-1]["confirmed"])
+            corners[name] = cr
+        r.corners = corners
+        return r
+
+
+def build_core(calibration: Path | None = None) -> Any:
+    """The EcuCore the live `shockbench ecu` runs, with a fresh DTC memory."""
+    from tools.cmd_ecu import build_core as ecu_build_core
+
+    return ecu_build_core(argparse.Namespace(calibration=calibration), None)
+
+
+def replay_file(path: str | PathLike[str], core: Any | None = None,
+                keep_outputs: bool = False, keep_recorded: bool = False,
+                calibration: Path | None = None) -> ReplayResult:
+    """Replay the log at `path` through a fresh ECU (or `core`) as fast as possible."""
+    replayer = Replayer(core if core is not None else build_core(calibration),
+                        keep_outputs=keep_outputs, keep_recorded=keep_recorded)
+    stats = ReadStats(str(path))
+    replayer.stats = stats
+    replayer.result.stats = stats
+    feed = replayer.feed
+    for msg in read_log(path, stats):
+        feed(msg)
+    return replayer.finish()
