@@ -99,4 +99,5 @@ def decode(frame: can.Message, check_crc: bool = True) -> Decoded:
             f"(got 0x{frame.data[0]:02X}, expected 0x{e2e.crc_of(msg.name, frame.data):02X})"
         )
     signals = msg.decode(bytes(frame.data), decode_choices=False, scaling=False)
+    assert isinstance(signals, dict)
     return Decoded(msg.name, {k: int(v) for k, v in signals.items()})  # type: ignore[arg-type]

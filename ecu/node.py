@@ -27,10 +27,18 @@ from ecu import io
 
 N_CORNERS = len(CORNERS)
 TICK_MODULO = 65536
-STATUS_EVERY_TICKS = codec.message("DAMPER_STATUS_FL").cycle_time // codec.message(
-    "ACCEL_FL").cycle_time  # 20
-DTC_EVERY_TICKS = codec.message("DTC_REPORT").cycle_time // codec.message(
-    "ACCEL_FL").cycle_time  # 200
+
+
+def _ticks(message_name: str) -> int:
+    """Sample ticks per cycle of `message_name` (DBC cycle times)."""
+    cycle_ms = codec.message(message_name).cycle_time
+    accel_ms = codec.message("ACCEL_FL").cycle_time
+    assert cycle_ms and accel_ms and cycle_ms % accel_ms == 0
+    return cycle_ms // accel_ms
+
+
+STATUS_EVERY_TICKS = _ticks("DAMPER_STATUS_FL")  # 20
+DTC_EVERY_TICKS = _ticks("DTC_REPORT")  # 200
 SPEED_STALE_TICKS = 5 * 4  # VEHICLE_SPEED unknown after 5 missed 20 ms frames
 
 

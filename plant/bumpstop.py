@@ -43,27 +43,39 @@ def _stop(pen: float, rate: float, k: float, c: float, trans: float) -> float:
     return f if f > 0.0 else 0.0
 
 
-@njit(cache=True, nogil=True)
-def bumpstop_force(x: float, xdot: float, p: np.ndarray, row: int, o: int) -> float:
-    """Force (N, > 0 pushes body up and wheel down) at compression x and rate xdot.
+@njit(cache=True, nogil=True, inline="always")
+def bumpstop_force(x: float, xdot: float, p: np.ndarray, row: int, o: int):
+    """(force, elastic part) in N at compression x and rate xdot; > 0 pushes body up.
 
     p[row, o:o + N_FIELDS] holds the packed parameters. Rebound-stop force is negative
-    (pulls body down, wheel up).
+    (pulls body down, wheel up). The elastic part (the force at zero rate) is what the
+    energy balance counts as stored; the rest is dissipated.
     """
     f = 0.0
+    f_el = 0.0
     pen = x - p[row, o + FREE]
     if pen > 0.0:
-        f = _stop(pen, xdot, p[row, o + K_SOFT], p[row, o + C_CONTACT], p[row, o + TRANS])
+        k = p[row, o + K_SOFT]
+        c = p[row, o + C_CONTACT]
+        tr = p[row, o + TRANS]
+        f = _stop(pen, xdot, k, c, tr)
+        f_el = _stop(pen, 0.0, k, 0.0, tr)
         hard = x - p[row, o + SOFT_END]
         if hard > 0.0:
-            f += _stop(hard, xdot, p[row, o + K_HARD], 0.0, p[row, o + TRANS])
+            fh = _stop(hard, 0.0, p[row, o + K_HARD], 0.0, tr)
+            f += fh
+            f_el += fh
     elif p[row, o + REB_TRAVEL] > 0.0 and -x > p[row, o + REB_TRAVEL]:
-        f = -_stop(-x - p[row, o + REB_TRAVEL], -xdot, p[row, o + K_REB], p[row, o + C_REB],
-                   p[row, o + TRANS])
-    return f
+        pen = -x - p[row, o + REB_TRAVEL]
+        k = p[row, o + K_REB]
+        tr = p[row, o + TRANS]
+        f = -_stop(pen, -xdot, k, p[row, o + C_REB], tr)
+        f_el = -_stop(pen, 0.0, k, 0.0, tr)
+    return f, f_el
 
 
 def static_force_n(x_m: np.ndarray, p: BumpstopParams) -> np.ndarray:
     """Elastic bumpstop force at zero rate (for plots such as thesis Fig 3.6)."""
     packed = pack(p).reshape(1, -1)
-    return np.array([bumpstop_force(float(x), 0.0, packed, 0, 0) for x in np.atleast_1d(x_m)])
+    return np.array([bumpstop_force(float(x), 0.0, packed, 0, 0)[0]
+                     for x in np.atleast_1d(x_m)])

@@ -51,7 +51,7 @@ def pack(corner: CornerParams, ms_actual_kg: float, topmount: TopMountParams | N
     return p
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def corner_forces(p, vel, force, i, zs, vs, zu, vu, zn, zr, vr, u_guess):
     """Forces of corner i (row i of p, vel, force).
 
@@ -67,9 +67,8 @@ def corner_forces(p, vel, force, i, zs, vs, zu, vu, zn, zr, vr, u_guess):
     f_bump = 0.0
     p_diss = 0.0
     if p[i, BUMPSTOP_ON] != 0.0:
-        f_bump = bs.bumpstop_force(x, xdot, p, i, BS0)
-        if f_bump != 0.0:
-            p_diss += (f_bump - bs.bumpstop_force(x, 0.0, p, i, BS0)) * xdot
+        f_bump, f_bump_el = bs.bumpstop_force(x, xdot, p, i, BS0)
+        p_diss += (f_bump - f_bump_el) * xdot
     fn = p[i, FRICTION_N]
     v0 = p[i, FRICTION_V0]
     if p[i, TM_ON] != 0.0:

@@ -88,7 +88,7 @@ def ignition_off_frame(next_tick: int, cycle_number: int = 1) -> can.Message:
     counter continues the run's stream; timestamp = that slot's sample time)."""
     cycle_every = ticks_per_frame(CYCLE_MESSAGE)
     slot = -(-next_tick // cycle_every)  # first cycle slot at or after next_tick
-    accel_ms = codec.message("ACCEL_FL").cycle_time
+    accel_ms = codec.message("ACCEL_FL").cycle_time or 5
     signals = {"IGNITION": 0, "CYCLE_NUMBER": cycle_number % 256}
     return codec.encode(CYCLE_MESSAGE, signals, slot % 16,
                         timestamp=slot * cycle_every * accel_ms / 1000.0)

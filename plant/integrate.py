@@ -18,13 +18,13 @@ MODEL_QUARTER = 0
 MODEL_FULL = 1
 
 
-@njit(cache=True, nogil=True)
-def _rhs(model, y, params, vel, force, geom, zr, vr, dydt, aux, u_guess):
-    # zr, vr are row views of the half-step input: one view per stage, not per corner.
+@njit(cache=True, nogil=True, inline="always")
+def _rhs(model, y, params, vel, force, geom, zr, vr, jj, dydt, aux, u_guess):
+    # The road input is row jj of zr, vr (indexed, not sliced: views cost refcounts).
     if model == MODEL_FULL:
-        model_full.rhs(y, params, vel, force, geom, zr, vr, dydt, aux, u_guess)
+        model_full.rhs(y, params, vel, force, geom, zr, vr, jj, dydt, aux, u_guess)
     else:
-        model_quarter.rhs(y, params, vel, force, zr, vr, dydt, aux, u_guess)
+        model_quarter.rhs(y, params, vel, force, zr, vr, jj, dydt, aux, u_guess)
 
 
 @njit(cache=True, nogil=True)
@@ -40,43 +40,48 @@ def rk4_chunk(model, y, params, vel, force, geom, zr_half, vr_half, dt, decim,
     nc = params.shape[0]
     ns = y.shape[0]
     k1 = np.empty(ns)
-    k2 = np.empty(ns)
-    k3 = np.empty(ns)
-    k4 = np.empty(ns)
     yt = np.empty(ns)
     aux = np.empty((nc, cn.N_AUX))
     scratch = np.empty((nc, cn.N_AUX))
-    half = 0.5 * dt
     ug = np.zeros(nc)  # damper-velocity guesses for the top-mount solve
+    ksum = np.empty(ns)
+    # One rhs call site (the model is inlined into it), the four stages in a loop.
     for step in range(n):
         j = 2 * step
-        _rhs(model, y, params, vel, force, geom, zr_half[j], vr_half[j], k1, aux, ug)
-        for i in range(nc):
-            acc_out[step, i, 0] = aux[i, cn.A_ACC_S]
-            acc_out[step, i, 1] = aux[i, cn.A_ACC_U]
-        if step % decim == 0:
-            truth_out[step // decim] = aux
         for m in range(ns):
-            yt[m] = y[m] + half * k1[m]
-        _rhs(model, yt, params, vel, force, geom, zr_half[j + 1], vr_half[j + 1], k2,
-             scratch, ug)
-        for m in range(ns):
-            yt[m] = y[m] + half * k2[m]
-        _rhs(model, yt, params, vel, force, geom, zr_half[j + 1], vr_half[j + 1], k3,
-             scratch, ug)
-        for m in range(ns):
-            yt[m] = y[m] + dt * k3[m]
-        _rhs(model, yt, params, vel, force, geom, zr_half[j + 2], vr_half[j + 2], k4,
-             scratch, ug)
-        for m in range(ns):
-            y[m] += dt * (k1[m] + 2.0 * k2[m] + 2.0 * k3[m] + k4[m]) / 6.0
+            yt[m] = y[m]
+        for stage in range(4):
+            jj = j + (stage + 1) // 2  # input at t, t + dt/2, t + dt/2, t + dt
+            out = aux if stage == 0 else scratch
+            _rhs(model, yt, params, vel, force, geom, zr_half, vr_half, jj, k1, out, ug)
+            if stage == 0:
+                for i in range(nc):
+                    acc_out[step, i, 0] = aux[i, cn.A_ACC_S]
+                    acc_out[step, i, 1] = aux[i, cn.A_ACC_U]
+                if step % decim == 0:
+                    truth_out[step // decim] = aux
+                for m in range(ns):
+                    ksum[m] = k1[m]
+                    yt[m] = y[m] + 0.5 * dt * k1[m]
+            elif stage < 3:
+                for m in range(ns):
+                    ksum[m] += 2.0 * k1[m]
+                    yt[m] = y[m] + (0.5 * dt if stage == 1 else dt) * k1[m]
+            else:
+                for m in range(ns):
+                    y[m] += dt * (ksum[m] + k1[m]) / 6.0
 
 
-@njit(cache=True, nogil=True)
 def accelerations(model, y, params, vel, force, geom, zr, vr):
-    """dy/dt and the aux outputs at one state (used by the static solver and tests)."""
+    """Body and wheel accelerations (nc, 2) and aux outputs (nc, N_AUX) at state y.
+
+    One RK4 step of zero length: it evaluates the model once without moving the state,
+    so the model code is compiled only once (inside rk4_chunk).
+    """
     nc = params.shape[0]
-    dydt = np.empty(y.shape[0])
-    aux = np.empty((nc, cn.N_AUX))
-    _rhs(model, y, params, vel, force, geom, zr, vr, dydt, aux, np.zeros(nc))
-    return dydt, aux
+    acc = np.empty((1, nc, 2))
+    aux = np.empty((1, nc, cn.N_AUX))
+    road = np.ascontiguousarray(np.broadcast_to(np.asarray(zr, dtype=np.float64), (3, nc)))
+    rate = np.ascontiguousarray(np.broadcast_to(np.asarray(vr, dtype=np.float64), (3, nc)))
+    rk4_chunk(model, y.copy(), params, vel, force, geom, road, rate, 0.0, 1, acc, aux)
+    return acc[0], aux[0]

@@ -22,8 +22,8 @@ G_MASS, G_IYY, G_IXX, G_X0, G_Y0, G_ARB_F, G_ARB_R = 0, 1, 2, 3, 7, 11, 12
 N_GEOM = 13
 
 
-@njit(cache=True, nogil=True)
-def rhs(y, params, vel, force, geom, zr, vr, dydt, aux, u_guess):
+@njit(cache=True, nogil=True, inline="always")
+def rhs(y, params, vel, force, geom, zr, vr, jj, dydt, aux, u_guess):
     """dy/dt of the full vehicle; fills aux[i, :] for each corner."""
     z = y[0]
     vz = y[1]
@@ -42,7 +42,7 @@ def rhs(y, params, vel, force, geom, zr, vr, dydt, aux, u_guess):
         vu = y[o + 1]
         zn = y[o + 2]
         fb, fw, dzn, u, fd, ft, fbs, fsp, pd = cn.corner_forces(
-            params, vel, force, i, zs, vs, zu, vu, zn, zr[i], vr[i], u_guess[i])
+            params, vel, force, i, zs, vs, zu, vu, zn, zr[jj, i], vr[jj, i], u_guess[i])
         u_guess[i] = u
         aux[i, cn.A_FBODY] = fb
         aux[i, cn.A_FWHEEL] = fw
@@ -60,7 +60,7 @@ def rhs(y, params, vel, force, geom, zr, vr, dydt, aux, u_guess):
         aux[i, cn.A_ZN] = zn
         aux[i, cn.A_E] = y[o + 3]
         aux[i, cn.A_FS] = fsp
-        aux[i, cn.A_ZR] = zr[i]
+        aux[i, cn.A_ZR] = zr[jj, i]
     # Anti-roll bars: force k*(d_left - d_right) on the left wheel (up), opposite on the
     # left body, mirrored on the right; d = zs - zu is suspension extension.
     for axle in range(2):

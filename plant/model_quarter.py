@@ -13,12 +13,12 @@ from plant.params import GRAVITY_MPS2
 N_STATE_PER_CORNER = 6
 
 
-@njit(cache=True, nogil=True)
-def rhs(y, params, vel, force, zr, vr, dydt, aux, u_guess):
+@njit(cache=True, nogil=True, inline="always")
+def rhs(y, params, vel, force, zr, vr, jj, dydt, aux, u_guess):
     """dy/dt for all corners; fills aux[i, :] with the corner's outputs.
 
-    zr, vr: (nc,) road elevation and rate. u_guess[i] seeds the top-mount solve and
-    receives the damper velocity.
+    zr[jj], vr[jj]: road elevation and rate under each corner. u_guess[i] seeds the
+    top-mount solve and receives the damper velocity.
     """
     nc = params.shape[0]
     for i in range(nc):
@@ -29,7 +29,7 @@ def rhs(y, params, vel, force, zr, vr, dydt, aux, u_guess):
         vu = y[o + 3]
         zn = y[o + 4]
         fb, fw, dzn, u, fd, ft, fbs, fsp, pd = cn.corner_forces(
-            params, vel, force, i, zs, vs, zu, vu, zn, zr[i], vr[i], u_guess[i])
+            params, vel, force, i, zs, vs, zu, vu, zn, zr[jj, i], vr[jj, i], u_guess[i])
         u_guess[i] = u
         acc_s = fb / params[i, cn.MS_ACTUAL] - GRAVITY_MPS2
         acc_u = fw / params[i, cn.MUS]
@@ -52,6 +52,6 @@ def rhs(y, params, vel, force, zr, vr, dydt, aux, u_guess):
         aux[i, cn.A_ZN] = zn
         aux[i, cn.A_E] = y[o + 5]
         aux[i, cn.A_FS] = fsp
-        aux[i, cn.A_ZR] = zr[i]
+        aux[i, cn.A_ZR] = zr[jj, i]
         aux[i, cn.A_FBODY] = fb
         aux[i, cn.A_FWHEEL] = fw

@@ -26,7 +26,7 @@ class DamperTable:
         n = len(self.velocity_mps)
         if n < 1 or len(self.rebound_n) != n or len(self.compression_n) != n:
             raise ValueError(f"damper table {self.name!r}: rows of unequal length")
-        if any(b <= a for a, b in zip((0.0,) + self.velocity_mps, self.velocity_mps)):
+        if any(b <= a for a, b in zip((0.0,) + self.velocity_mps, self.velocity_mps, strict=False)):
             raise ValueError(f"damper table {self.name!r}: velocities must increase from > 0")
 
 

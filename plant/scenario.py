@@ -158,7 +158,7 @@ class Scenario:
             raise ValueError(f"corners must be distinct and non-empty, got {self.corners!r}")
         set_(self, "corners", tuple(c for c in CORNERS if c in corners))
         health = _per_corner(self.health, "health", 1.0)
-        for c, h in zip(CORNERS, health):
+        for c, h in zip(CORNERS, health, strict=True):
             if not (math.isfinite(h) and 0.2 <= h <= 1.2):
                 raise ValueError(f"health of {c.upper()} must be in [0.2, 1.2], got {h:g}")
         set_(self, "health", health)
@@ -174,12 +174,12 @@ class Scenario:
             design = (self.front.ms_kg, self.front.ms_kg, self.rear.ms_kg, self.rear.ms_kg)
             raw = self.load_kg
             if isinstance(raw, Mapping):
-                merged = dict(zip(CORNERS, design))
+                merged = dict(zip(CORNERS, design, strict=True))
                 merged.update({_check_corner(str(k)): float(v) for k, v in raw.items()})
                 load = tuple(merged[c] for c in CORNERS)
             else:
                 load = _per_corner(raw, "load", 0.0)
-            for c, m in zip(CORNERS, load):
+            for c, m in zip(CORNERS, load, strict=True):
                 if not (math.isfinite(m) and 50.0 <= m <= 2000.0):
                     raise ValueError(f"load of {c.upper()} must be in [50, 2000] kg, got {m:g}")
             set_(self, "load_kg", load)

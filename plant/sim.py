@@ -215,16 +215,11 @@ class Simulator:
         vr = np.zeros(nc)
 
         def residual(q: np.ndarray) -> np.ndarray:
-            dydt, _ = accelerations(self.model, self._state(q), self.params, self.vel,
-                                    self.force, self.geom, zr, vr)
-            if self.full:
-                acc = [dydt[1], dydt[3], dydt[5]]
-                acc += [dydt[model_full.N_BODY + model_full.N_STATE_PER_CORNER * i + 1]
-                        for i in range(4)]
-            else:
-                n = model_quarter.N_STATE_PER_CORNER
-                acc = [dydt[n * i + 1] for i in range(nc)] + [dydt[n * i + 3] for i in range(nc)]
-            return np.array(acc)
+            # All body-corner and wheel accelerations vanish iff the body's heave, pitch
+            # and roll accelerations and the wheels' do.
+            acc, _ = accelerations(self.model, self._state(q), self.params, self.vel,
+                                   self.force, self.geom, zr, vr)
+            return acc.ravel()
 
         q0 = np.zeros(n_body + nc)
         if self.full:
@@ -239,12 +234,12 @@ class Simulator:
             r = residual(q)
             if np.max(np.abs(r)) < 1e-9:
                 return self._state(q)
-            jac = np.empty((q.size, q.size))
+            jac = np.empty((r.size, q.size))
             for k in range(q.size):
                 dq = np.zeros(q.size)
                 dq[k] = 1e-7
                 jac[:, k] = (residual(q + dq) - r) / 1e-7
-            q = q - np.linalg.solve(jac, r)
+            q = q - np.linalg.lstsq(jac, r, rcond=None)[0]
         raise ValueError("no static equilibrium for this load and road start "
                          f"(residual {np.max(np.abs(residual(q))):.3g} m/s^2)")
 
@@ -317,7 +312,7 @@ class Simulator:
         return {
             "scenario": sc.to_params(),
             "corners_simulated": list(self.sim_corners),
-            "corner_loads_kg": dict(zip([c.upper() for c in CORNERS], loads)),
+            "corner_loads_kg": dict(zip([c.upper() for c in CORNERS], loads, strict=True)),
             "geometry": self.geometry if self.full else None,
             "damper_curves": {c.upper(): {"velocity_mps": self.vel[i].tolist(),
                                           "force_n": self.force[i].tolist()}

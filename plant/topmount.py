@@ -21,7 +21,7 @@ from plant.damper import damper_force_slope, friction_force_slope
 NEWTON_TOL_MPS = 1e-10
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def solve_piecewise(rhs: float, c: float, vel, force, row: int, i0: int) -> float:
     """u with damper_force(u) + c*u = rhs (exact: the left side is piecewise linear)."""
     n = vel.shape[1]
@@ -35,7 +35,7 @@ def solve_piecewise(rhs: float, c: float, vel, force, row: int, i0: int) -> floa
     return vel[row, i] + (rhs - force[row, i] - c * vel[row, i]) / slope
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _g(u, rhs, c, vel, force, row, fn, v0, i0):
     f, slope, i = damper_force_slope(u, vel, force, row, i0)
     ff, fslope = friction_force_slope(u, fn, v0)
@@ -43,33 +43,15 @@ def _g(u, rhs, c, vel, force, row, fn, v0, i0):
 
 
 @njit(cache=True, nogil=True)
-def solve_damper_velocity(k_zrel: float, v_rel: float, c: float, vel, force, row: int,
-                          friction_n: float, smoothing_mps: float, u_guess: float) -> float:
-    """Damper velocity u (m/s) of curve `row` from the series force balance.
-
-    k_zrel = k*(z_body - z_node), v_rel = v_body - v_wheel, c the bush damping, u_guess a
-    starting point (only the iteration count, not the answer, depends on it).
-    """
-    rhs = k_zrel + c * v_rel
+def _solve_bracketed(rhs, c, vel, force, row, fn, v0, i):
+    """Newton-bisection between the frictionless solutions for rhs -+ friction_n (the
+    friction force is bounded by +-friction_n). Rarely needed, so not inlined."""
     mid = vel.shape[1] // 2
-    if friction_n == 0.0:
-        return solve_piecewise(rhs, c, vel, force, row, mid)
-    u = u_guess
-    i = mid
-    for _ in range(8):
-        g, dg, i = _g(u, rhs, c, vel, force, row, friction_n, smoothing_mps, i)
-        du = g / dg
-        u -= du
-        if abs(du) < NEWTON_TOL_MPS:
-            return u
-    # Slow convergence (a kink or the steep friction region): bracket and safeguard.
-    # Friction is bounded by +-friction_n, so the root lies between the frictionless
-    # solutions for rhs -+ friction_n.
-    lo = solve_piecewise(rhs - friction_n, c, vel, force, row, mid)
-    hi = solve_piecewise(rhs + friction_n, c, vel, force, row, mid)
+    lo = solve_piecewise(rhs - fn, c, vel, force, row, mid)
+    hi = solve_piecewise(rhs + fn, c, vel, force, row, mid)
     u = 0.5 * (lo + hi)
     for _ in range(100):
-        g, dg, i = _g(u, rhs, c, vel, force, row, friction_n, smoothing_mps, i)
+        g, dg, i = _g(u, rhs, c, vel, force, row, fn, v0, i)
         if g > 0.0:
             hi = u
         else:
@@ -81,3 +63,30 @@ def solve_damper_velocity(k_zrel: float, v_rel: float, c: float, vel, force, row
             return un
         u = un
     return u
+
+
+@njit(cache=True, nogil=True, inline="always")
+def solve_damper_velocity(k_zrel: float, v_rel: float, c: float, vel, force, row: int,
+                          friction_n: float, smoothing_mps: float, u_guess: float) -> float:
+    """Damper velocity u (m/s) of curve `row` from the series force balance.
+
+    k_zrel = k*(z_body - z_node), v_rel = v_body - v_wheel, c the bush damping, u_guess a
+    starting point (only the iteration count, not the answer, depends on it).
+    """
+    rhs = k_zrel + c * v_rel
+    if friction_n == 0.0:
+        return solve_piecewise(rhs, c, vel, force, row, vel.shape[1] // 2)
+    u = u_guess
+    i = vel.shape[1] // 2
+    converged = False
+    for _ in range(8):
+        g, dg, i = _g(u, rhs, c, vel, force, row, friction_n, smoothing_mps, i)
+        du = g / dg
+        u -= du
+        if abs(du) < NEWTON_TOL_MPS:
+            converged = True
+            break
+    if converged:
+        return u
+    # Slow convergence (a kink or the steep friction region): bracket and safeguard.
+    return _solve_bracketed(rhs, c, vel, force, row, friction_n, smoothing_mps, i)

@@ -195,3 +195,28 @@ def test_node_flags_e2e_bad_and_missing_corners() -> None:
     assert ok[100] == (True, False, True, True)
     assert sum(not all(v) for v in ok.values()) == 2
     assert node.summary()["errors"] == {"E2ECrcError": 1}
+
+
+def test_node_with_the_real_core_and_dtc_store(tmp_path) -> None:
+    core_mod = pytest.importorskip("ecu.core.pipeline")
+    from ecu.calibration_io import load_calibration
+    from ecu.dtc_store import load_snapshot, save_snapshot
+    from plant import sim
+    from plant.scenario import Scenario
+
+    result = sim.run(Scenario(road_class="C", speed_kph=80.0, duration_s=3.0, seed=2))
+    frames = [*iter_frames(result), ignition_off_frame(len(result.time_s))]
+    core = core_mod.EcuCore(load_calibration())
+    sent: list[can.Message] = []
+    store = tmp_path / "dtc.json"
+    node = EcuNode(core, sent.append, save_snapshot=lambda snap: save_snapshot(store, snap))
+    for f in frames:
+        node.on_frame(f)
+    assert node.ticks == 600 and node.summary()["errors"] == {}
+    decoded = [codec.decode(m) for m in sent]  # every output E2E-valid
+    for c in ("FL", "FR", "RL", "RR"):
+        n = sum(d.name == f"DAMPER_STATUS_{c}" for d in decoded)
+        assert n == 600 // 20 + 1  # every 100 ms of sample time + ignition-off report
+    totals = {d.signals["DTC_TOTAL"] for d in decoded if d.name == "DTC_REPORT"}
+    assert totals == {len(node.last_output.dtc_codes)}
+    assert load_snapshot(store).snapshot == tuple(core.dtc_snapshot())

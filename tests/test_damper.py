@@ -91,7 +91,7 @@ def test_topmount_solve_balances_node_forces(friction_n: float) -> None:
     """The node velocity satisfies F_d(u) + F_f(u) = k dz + c (v_rel - u), checked directly."""
     vel, force = damper.curve_arrays("nominal", 0.6)
     v2, f2 = vel.reshape(1, -1), force.reshape(1, -1)
-    k, c, v0 = 2.0e6, 3000.0, 0.005
+    c, v0 = 3000.0, 0.005
     rng = np.random.default_rng(7)
     for _ in range(300):
         k_zrel = rng.normal(0, 3000.0)

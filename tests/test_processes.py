@@ -128,3 +128,52 @@ def test_bench_json(clean_can_env, monkeypatch, tmp_path) -> None:  # noqa: F811
     for v in summary["corners"].values():
         assert v["state"] is not None and isinstance(v["service_damper"], bool)
     assert not canbus.is_listening(port)  # the bench's bus child is gone
+
+
+def _bench(tmp_path: Path, *extra: str) -> subprocess.Popen[str]:
+    return subprocess.Popen(
+        [*SHOCKBENCH_CMD, "bench", "--no-dash", "--json", "--run-dir", str(tmp_path / "run"),
+         *extra], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def test_bench_stops_everything_when_a_child_fails(clean_can_env, monkeypatch,  # noqa: F811
+                                                   tmp_path) -> None:
+    port = free_port()
+    monkeypatch.setenv("CAN_INTERFACE", "remote")
+    monkeypatch.setenv("CAN_CHANNEL", canbus.default_url(port))
+    bad = tmp_path / "bad.json"
+    bad.write_text("{not json")
+    proc = _bench(tmp_path, "--calibration", str(bad), "--duration-s", "5")
+    try:
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 1
+    assert "ecu exited with code 2" in err and "stopping all children" in err
+    assert "Traceback" not in err
+    assert not canbus.is_listening(port)  # the bus child was stopped too
+
+
+def test_bench_sigint_stops_children(clean_can_env, monkeypatch, tmp_path) -> None:  # noqa: F811
+    import signal
+
+    port = free_port()
+    monkeypatch.setenv("CAN_INTERFACE", "remote")
+    monkeypatch.setenv("CAN_CHANNEL", canbus.default_url(port))
+    proc = _bench(tmp_path, "--duration-s", "600", "--speedup", "1")
+    try:
+        deadline = time.monotonic() + 30
+        while not (tmp_path / "run" / "plant.log").exists():
+            assert proc.poll() is None and time.monotonic() < deadline
+            time.sleep(0.1)
+        time.sleep(1.0)
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, err
+    assert "interrupted: stopping all children" in err
+    assert not canbus.is_listening(port)
+    assert "stopped" in (tmp_path / "run" / "ecu.log").read_text()

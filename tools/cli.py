@@ -71,4 +71,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # `python -m tools.cli` runs this file as __main__; dispatch through the imported module
+    # so that subcommands' `tools.cli.CliError` is the class caught above.
+    sys.exit(importlib.import_module("tools.cli").main())

@@ -41,6 +41,9 @@ LISTEN_FILTERS = [
 # `python -m tools.cli` would run cli.py as __main__, a second copy whose CliError the
 # subcommands do not raise; import it instead.
 SHOCKBENCH_CMD = [sys.executable, "-c", "import sys; from tools.cli import main; sys.exit(main())"]
+# Demo defaults: full vehicle, road C, 80 km/h, FL at 70 %; 120 s of driving at 10x takes
+# ~15 s on two cores (benchmarks/bench_bus.py: the loopback bus carries ~14k frames/s to three
+# receivers, the bench needs 860 per unit of speedup).
 BENCH_DEFAULTS = {"road": "C", "speed_kph": 80.0, "duration_s": 120.0, "health": "FL=0.7"}
 DEFAULT_SPEEDUP = 10.0
 
@@ -114,7 +117,8 @@ class BusListener(can.Listener):
         self.error = str(exc) or type(exc).__name__
 
     def summary(self) -> dict[str, Any]:
-        state_names = codec.message("DAMPER_STATUS_FL").get_signal_by_name("STATE").choices or {}
+        choices = codec.message("DAMPER_STATUS_FL").get_signal_by_name("STATE").choices
+        state_names: dict[int, Any] = dict(choices or {})
         damper_codes = _damper_dtc_codes()
         with self.lock:
             by_code = {code: status for code, status in self.dtcs.values()}

@@ -61,10 +61,7 @@ class SnapshotStore:
     def load(self) -> tuple[int, ...] | None:
         from ecu.dtc_store import load_snapshot
 
-        result = load_snapshot(self.path)
-        if result.warning:
-            print(f"shockbench ecu: {self.path}: {result.warning}", file=sys.stderr)
-        return result.snapshot
+        return load_snapshot(self.path).snapshot  # ecu.dtc_store logs why it starts fresh
 
     def save(self, snapshot: tuple[int, ...]) -> None:
         from ecu.dtc_store import save_snapshot

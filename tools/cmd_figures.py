@@ -9,10 +9,14 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from tools.cli import CliError
+
+if TYPE_CHECKING:
+    from plant.sim import SimResult
 
 DAMPERS = (("nominal", "nominal", "tab:red"), ("degraded20", "20 % degraded", "tab:green"),
            ("degraded30", "30 % degraded", "tab:blue"))
@@ -34,13 +38,13 @@ def add_subparser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentPa
     return p
 
 
-def _thesis_runs(road_class: str, kph: float, seed: int) -> dict[str, object]:
+def _thesis_runs(road_class: str, kph: float, seed: int) -> dict[str, SimResult]:
     from plant.scenario import Scenario
     from plant.sim import run as simulate
 
     duration = ROAD_LENGTH_M / (kph / 3.6)
     duration = np.ceil(duration * 200) / 200
-    out = {}
+    out: dict[str, SimResult] = {}
     for table, _, _ in DAMPERS:
         sc = Scenario(road_class=road_class, speed_kph=kph, duration_s=float(duration),
                       seed=seed, model="quarter", corners=("fl",), damper_table=table,
@@ -104,7 +108,7 @@ def run(args: argparse.Namespace) -> int:
     fr_runs = {r: _thesis_runs(r, args.fr_speed_kph, args.seed) for r in ROADS}
 
     # Figs 3.8-3.9: the 100 m road profiles.
-    for num, road in zip((8, 9), ROADS):
+    for num, road in zip((8, 9), ROADS, strict=True):
         res = runs[road]["nominal"]
         dist = res.time_s * args.speed_kph / 3.6
         fig, ax = plt.subplots(figsize=(7, 3))
@@ -141,7 +145,7 @@ def run(args: argparse.Namespace) -> int:
     for fig_no, key, name in ((7, "body_accel_fl_mps2", "sprung"),
                               (8, "wheel_accel_fl_mps2", "unsprung")):
         fig, axes = plt.subplots(1, 2, figsize=(10, 4), sharey=True)
-        for ax, road in zip(axes, ROADS):
+        for ax, road in zip(axes, ROADS, strict=True):
             for table, label, color in DAMPERS:
                 res = fr_runs[road][table]
                 a = res.truth[key] - G

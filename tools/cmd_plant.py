@@ -15,7 +15,7 @@ import queue
 import sys
 import threading
 import time
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Generator, Iterable, Iterator
 from typing import Any, NamedTuple
 
 import can
@@ -72,7 +72,9 @@ def tick_groups(chunks: Iterable[Any]) -> Iterator[TickGroup]:
         tick0 += len(chunk.time_s)
 
 
-def prefetch(groups: Iterator[TickGroup], stop: threading.Event) -> Iterator[TickGroup]:
+def prefetch(
+    groups: Iterator[TickGroup], stop: threading.Event
+) -> Generator[TickGroup, None, None]:
     """Run `groups` on a producer thread, a few chunks ahead; re-raises its errors here."""
     q: queue.Queue[Any] = queue.Queue(maxsize=int(PREFETCH_CHUNKS * CHUNK_S * 200))
     done = object()

@@ -89,7 +89,7 @@ class Calibration:
             raise ValueError("calibration vel_shift_start must not exceed vel_shift_final")
         n = len(self.rem_v_q8v)
         if n < 2 or self.rem_v_q8v[0] != 0 or any(
-                b <= a for a, b in zip(self.rem_v_q8v, self.rem_v_q8v[1:])):
+                b <= a for a, b in zip(self.rem_v_q8v, self.rem_v_q8v[1:], strict=False)):
             raise ValueError("calibration rem_v_q8v must start at 0 and increase")
         for name in ("rem_comp_q8v", "rem_reb_q8v", "rem_slope_comp_q16", "rem_slope_reb_q16"):
             if len(getattr(self, name)) != n:

@@ -11,7 +11,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 from ecu.core.calibration import Calibration
-from ecu.core.dtc import DTC_CODES, DtcManager, Report
+from ecu.core.dtc import DTC_CODES, N_CORNERS, SENSOR_KINDS, TF, DtcManager, Report
 from ecu.core.estimator import (
     NO_VERDICT_LOAD,
     OK,
@@ -108,7 +108,6 @@ class EcuCore:
                           self.dtc.amber_lamp())
 
     def _sensor_failing(self, c: int) -> bool:
-        from ecu.core.dtc import SENSOR_KINDS, TF, N_CORNERS
         for kind in SENSOR_KINDS:
             if self.dtc.status_u8[int(kind) * N_CORNERS + c] & TF:
                 return True

@@ -75,15 +75,23 @@ def damper_dtc_code(corner: int) -> int:
 
 
 class _CoreTap:
-    """Passes every call to the core; counts ticks and sums the speed the core was given."""
+    """Passes every call to the core; notes the corners with valid samples and sums the
+    speed the core was given (for distance)."""
 
     def __init__(self, core: Any) -> None:
         self.core = core
         self.speed_sum_q9_7 = 0  # sum over ticks of the known speed, km/h * 128
+        self.seen = [False] * len(CORNERS)  # corner delivered at least one valid sample
+        self._all_seen = False
 
     def step(self, inp: Any) -> Any:
         if inp.speed_q9_7 > 0:
             self.speed_sum_q9_7 += inp.speed_q9_7
+        if not self._all_seen:
+            for c, ok in enumerate(inp.sample_ok):
+                if ok:
+                    self.seen[c] = True
+            self._all_seen = all(self.seen)
         return self.core.step(inp)
 
     def start_operation_cycle(self) -> None:
@@ -247,7 +255,7 @@ class Replayer:
                          - r.node["duplicate_frames"])
         r.distance_km = self.tap.distance_km()
         r.log_duration_s = self.now - r.log_start if r.log_start is not None else 0.0
-        seen = sorted(node.aligner.seen_corners)
+        seen = [c for c, yes in enumerate(self.tap.seen) if yes]
         corners: dict[str, CornerResult] = {}
         for c in seen:
             name = CORNERS[c]

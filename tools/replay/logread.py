@@ -144,15 +144,18 @@ def reader_class(path: Path) -> tuple[type[Any], bool]:
 def _fix_error_frame(msg: can.Message, line: str) -> can.Message:
     """candump: an extended id carrying CAN_ERR_FLAG is an error frame (see module doc)."""
     frame = next((part for part in line.split() if "#" in part), "")
+    ident, _, data = frame.partition("#")
     try:
-        raw_id = int(frame.split("#", 1)[0], 16)
+        raw_id = int(ident, 16)
+        payload = bytes.fromhex(data)
     except ValueError:
         return msg
     if not raw_id & CAN_ERR_FLAG:
         return msg
-    return can.Message(timestamp=msg.timestamp, is_error_frame=True,
-                       arbitration_id=raw_id & 0x1FFFFFFF, channel=msg.channel,
-                       dlc=msg.dlc, data=msg.data)
+    # the error class bits stay in the id and the error data in the payload
+    return can.Message(timestamp=msg.timestamp, is_error_frame=True, is_extended_id=True,
+                       arbitration_id=raw_id & 0x1FFFFFFF, channel=msg.channel, data=payload,
+                       is_rx=msg.is_rx)
 
 
 def read_log(path: str | PathLike[str], stats: ReadStats | None = None) -> Iterator[can.Message]:
@@ -199,7 +202,7 @@ def _read_text(path: Path, cls: type[Any], gz: bool, stats: ReadStats) -> Iterat
         while True:
             try:
                 for msg in reader:
-                    if candump and msg.is_extended_id and not msg.is_error_frame:
+                    if candump and msg.is_extended_id:  # error frames are extended too
                         msg = _fix_error_frame(msg, lines.line)
                     last_ts = _count(msg, stats, last_ts)
                     yield msg
