@@ -27,6 +27,7 @@ input sample at t = k / output rate, exactly; no ADC filter and no low-pass, the
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -137,6 +138,13 @@ class AccelSpec:
         }
 
 
+@functools.lru_cache(maxsize=16)
+def _butter_lowpass_sos(order: int, cutoff_hz: float, rate_hz: int) -> np.ndarray:
+    """The anti-alias filter design, shared by every sensor of the same spec (never mutated:
+    scipy's sosfilt needs a writeable buffer, so it is not flagged read-only)."""
+    return scipy.signal.butter(order, cutoff_hz, btype="low", fs=rate_hz, output="sos")
+
+
 class Accelerometer:
     """One stateful sensor. Successive `read` calls continue the same stream seamlessly:
     chunked input gives exactly the output of one call on the concatenated input."""
@@ -158,9 +166,8 @@ class Accelerometer:
         self._decimation = self._internal_rate_hz // self.output_rate_hz
         self._sos: np.ndarray | None = None
         if spec.antialias_cutoff_hz is not None:
-            self._sos = scipy.signal.butter(
-                spec.antialias_order, spec.antialias_cutoff_hz, btype="low",
-                fs=self._internal_rate_hz, output="sos",
+            self._sos = _butter_lowpass_sos(
+                spec.antialias_order, spec.antialias_cutoff_hz, self._internal_rate_hz
             )
         self._noise_std_mps2 = (
             spec.noise_density_ug_per_rthz * 1e-6 * STANDARD_GRAVITY_MPS2

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from dbc import ACCEL_LSB_MPS2
 from plant import corner as cn
@@ -83,6 +84,22 @@ def vehicle_geometry(sc: Scenario) -> dict[str, Any]:
             "x_m": x.tolist(), "y_m": y.tolist()}
 
 
+@njit(cache=True, nogil=True)
+def road_input(z, slope, dx, dist, offset, v, zr, vr, col):
+    """zr[:, col], vr[:, col] = elevation and slope * v at x = dist + offset (uniform grid)."""
+    n_last = z.shape[0] - 1
+    for k in range(dist.shape[0]):
+        s = (dist[k] + offset) / dx
+        j = int(np.floor(s))
+        if j >= n_last:
+            j = n_last - 1
+        if j < 0:
+            j = 0
+        w = s - j
+        zr[k, col] = z[j] + w * (z[j + 1] - z[j])
+        vr[k, col] = (slope[j] + w * (slope[j + 1] - slope[j])) * v[k]
+
+
 def corner_loads_kg(sc: Scenario) -> tuple[float, ...]:
     design = (sc.front.ms_kg, sc.front.ms_kg, sc.rear.ms_kg, sc.rear.ms_kg)
     return design if sc.load_kg is None else sc.load_kg
@@ -143,15 +160,18 @@ class Simulator:
         if sc.initial_body_offset_m:
             self._lift_body(sc.initial_body_offset_m)
 
-        rng = np.random.default_rng([sc.seed, 0x5E45])
+        # One independent stream per sensor (noise) and per sensor part (bias, scale),
+        # fixed by seed and position, so chunking and the set of corners change nothing.
         self.sensors: dict[str, tuple[Accelerometer, Accelerometer]] = {}
         self.sensor_specs: dict[str, Any] = {}
         for c in self.out_corners:
             pair = []
-            for where in ("body", "wheel"):
-                spec = AccelSpec.ideal() if sc.sensor == "ideal" else AccelSpec.mems(rng)
+            for k, where in enumerate(("body", "wheel")):
+                key = [sc.seed, 0x5E45, CORNERS.index(c), k]
+                spec = (AccelSpec.ideal() if sc.sensor == "ideal"
+                        else AccelSpec.mems(np.random.default_rng(key + [0])))
                 self.sensor_specs[f"{where}_{c}"] = spec.to_params()
-                pair.append(Accelerometer(spec, BUS_RATE_HZ, rng))
+                pair.append(Accelerometer(spec, BUS_RATE_HZ, np.random.default_rng(key + [1])))
             self.sensors[c] = (pair[0], pair[1])
         self.step = 0  # integration steps done
 
@@ -174,18 +194,24 @@ class Simulator:
         return track
 
     def _road(self, t_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Road elevation and rate under each simulated wheel at times t_s: (n, nc)."""
-        dist = self.profile.distance_m(t_s)
-        v = self.profile.speed_mps(t_s)
+        """Road elevation and rate under each simulated wheel at times t_s: (n, nc).
+
+        Elevation is the track's linear interpolation (as RoadTrack.elevation_m), rate the
+        track slope times the speed; both evaluated on the uniform grid without the GIL.
+        """
+        dist = np.ascontiguousarray(self.profile.distance_m(t_s), dtype=np.float64)
+        v = np.ascontiguousarray(self.profile.speed_mps(t_s), dtype=np.float64)
+        x_max = float(dist[-1]) + float(self.x_offset.max()) if dist.size else 0.0
+        if x_max > self.track.length_m + 1e-9 * self.track.dx_m:
+            raise ValueError(f"road position {x_max:.3f} m is beyond the end of the track "
+                             f"({self.track.length_m:.3f} m)")
         nc = len(self.sim_corners)
         zr = np.empty((t_s.size, nc))
         vr = np.empty((t_s.size, nc))
-        xg = self.track.x_m()
         for i, c in enumerate(self.sim_corners):
-            x = dist + self.x_offset[i]
             side = SIDE_OF[c]
-            zr[:, i] = self.track.elevation_m(side, x)
-            vr[:, i] = np.interp(x, xg, self.slope[side]) * v
+            road_input(self.track.side_m(side), self.slope[side], self.track.dx_m, dist,
+                       self.x_offset[i], v, zr, vr, i)
         return zr, vr
 
     def _state(self, q: np.ndarray) -> np.ndarray:

@@ -19,6 +19,7 @@ from numba import njit
 from plant.damper import damper_force_slope, friction_force_slope
 
 NEWTON_TOL_MPS = 1e-10
+NEWTON_LAST_STEP_MPS = 1e-6
 
 
 @njit(cache=True, nogil=True, inline="always")
@@ -83,7 +84,8 @@ def solve_damper_velocity(k_zrel: float, v_rel: float, c: float, vel, force, row
         g, dg, i = _g(u, rhs, c, vel, force, row, friction_n, smoothing_mps, i)
         du = g / dg
         u -= du
-        if abs(du) < NEWTON_TOL_MPS:
+        # Quadratic convergence: after a step below 1e-6 m/s the error is ~1e-10 m/s.
+        if abs(du) < NEWTON_LAST_STEP_MPS:
             converged = True
             break
     if converged:

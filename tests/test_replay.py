@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import time
 from pathlib import Path
 from types import SimpleNamespace
 from typing import NamedTuple
@@ -116,7 +117,7 @@ def test_replay_equals_node_fed_directly_and_ignores_timestamps() -> None:
     replayer = Replayer(build_core(), keep_outputs=True)
     replayer.feed_all(jittered)
     result = replayer.finish()
-    backwards = sum(b.timestamp < a.timestamp for a, b in zip(jittered, jittered[1:]))
+    backwards = sum(b.timestamp < a.timestamp for a, b in zip(jittered, jittered[1:], strict=False))
     assert backwards > 0
     assert [bytes(m.data) for m in result.outputs] == [bytes(m.data) for m in sent]
     assert result.frames_used == len(frames)
@@ -211,3 +212,46 @@ def test_pause_in_the_log_releases_pending_ticks_like_the_live_receive_timeout()
     replayer2.feed_all(reordered)
     replayer2.finish()
     assert all(all(i.sample_ok) for i in core2.inputs)
+
+
+# ---- --realtime ------------------------------------------------------------------------------
+
+def test_realtime_puts_the_log_on_the_bus_at_its_timing(capsys: pytest.CaptureFixture[str]
+                                                        ) -> None:
+    path = FIXTURES / "short.log"
+    recorded = [m.timestamp for m in can.LogReader(path)]
+    with can.Bus(interface="virtual", channel="replay-rt", receive_own_messages=False) as rx:
+        t0 = time.perf_counter()
+        assert cli.main(["replay", str(path), "--realtime", "-i", "virtual",
+                         "-c", "replay-rt"]) == 0
+        elapsed = time.perf_counter() - t0
+        got = []
+        while (msg := rx.recv(0.2)) is not None:
+            got.append(msg)
+    assert [bytes(m.data) for m in got] == [bytes(m.data) for m in can.LogReader(path)]
+    span = recorded[-1] - recorded[0]
+    arrival = [m.timestamp - got[0].timestamp for m in got]
+    assert elapsed >= 0.9 * span
+    assert arrival[-1] == pytest.approx(span, abs=0.05)  # recorded timing, not a burst
+    assert "172 frames sent" in capsys.readouterr().err
+
+
+def test_realtime_skips_error_frames_and_optionally_recorded_ecu_frames(tmp_path: Path) -> None:
+    from tools.replay import play_realtime
+
+    status = codec.encode("DAMPER_STATUS_FL", {"STATE": 2, "HEALTH": 30000, "CONFIDENCE": 0,
+                                               "SATURATION_COUNT": 0, "VREL_RMS": 0}, 0, 1.0)
+    accel = next(iter_frames(synthetic(1)))
+    accel.timestamp = 1.01
+    error = can.Message(timestamp=1.02, is_error_frame=True)
+    path = tmp_path / "three.log"
+    with can.Logger(path) as log:
+        for m in (status, accel, error):
+            log.on_message_received(m)
+    with can.Bus(interface="virtual", channel="replay-skip") as tx, \
+            can.Bus(interface="virtual", channel="replay-skip") as rx:
+        played = play_realtime(path, tx, skip_ecu_outputs=True)
+        got = [rx.recv(0.2)]
+        assert rx.recv(0.1) is None
+    assert (played.sent, played.skipped_ecu_outputs, played.skipped_error_frames) == (1, 1, 1)
+    assert got[0] is not None and got[0].arbitration_id == accel.arbitration_id

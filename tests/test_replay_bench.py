@@ -4,6 +4,7 @@ bus; the recorded log holds the plant's frames and every frame the live ECU sent
 
 from __future__ import annotations
 
+import json
 import subprocess
 import time
 from pathlib import Path
@@ -13,6 +14,7 @@ import pytest
 from dbc import bus as canbus
 from tests.test_bus import clean_can_env, free_port  # noqa: F401
 from tests.test_processes import spawn, wait_for
+from tools import cli
 from tools.replay import replay_file
 from tools.replay.engine import DTC_ID, STATUS_IDS
 
@@ -24,7 +26,8 @@ def stop(proc: subprocess.Popen[bytes], log: Path) -> None:
 
 @pytest.mark.timeout(120)
 def test_replay_of_a_recorded_live_run_is_bit_identical(
-        clean_can_env, monkeypatch, tmp_path: Path) -> None:  # noqa: F811
+        clean_can_env, monkeypatch, tmp_path: Path,  # noqa: F811
+        capsys: pytest.CaptureFixture[str]) -> None:
     port = free_port()
     monkeypatch.setenv("CAN_INTERFACE", "remote")
     monkeypatch.setenv("CAN_CHANNEL", canbus.default_url(port))
@@ -66,3 +69,7 @@ def test_replay_of_a_recorded_live_run_is_bit_identical(
     assert result.node["ticks"] == 4 * 200
     assert result.e2e_errors == 0 and result.stats.malformed_lines == 0
     assert replayed == live  # every DAMPER_STATUS and DTC_REPORT frame, in order
+    # the CLI's own check says the same
+    assert cli.main(["replay", str(log), "--check-recorded", "--json"]) == 0
+    check = json.loads(capsys.readouterr().out)["recorded_check"]
+    assert check["identical"] and check["compared"] == len(live) == check["replayed"]

@@ -65,7 +65,7 @@ def test_mixed_candump_matches_strict_parser() -> None:
     assert stats.fd_frames == 1 and stats.remote_frames == 1
     # one frame is stamped earlier than its predecessor
     ts = [e[0] for e in expected]
-    assert stats.timestamps_backwards == sum(b < a for a, b in zip(ts, ts[1:])) == 1
+    assert stats.timestamps_backwards == sum(b < a for a, b in zip(ts, ts[1:], strict=False)) == 1
 
 
 def test_candump_without_interface_names_reads_the_same_frames() -> None:
@@ -122,8 +122,8 @@ def test_bad_lines_do_not_lose_good_ones(tmp_path: Path) -> None:
 def test_asc_resumes_without_dropping_the_next_line(tmp_path: Path) -> None:
     text = (FIXTURES / "short.asc").read_text().splitlines()
     first = next(i for i, line in enumerate(text) if " Tx " in line or " Rx " in line)
-    broken = text[:first + 1] + ["   0.001000 1  100             Rx   d 8 00 11 ZZ 33 44 55 66 77"] \
-        + text[first + 1:]
+    bad_line = "   0.001000 1  100             Rx   d 8 00 11 ZZ 33 44 55 66 77"
+    broken = text[:first + 1] + [bad_line] + text[first + 1:]
     path = tmp_path / "broken.asc"
     path.write_text("\n".join(broken) + "\n")
     frames, stats = read_all(path)
@@ -158,3 +158,14 @@ def test_garbage_has_no_frame_and_names_first_line() -> None:
     frames, stats = read_all(FIXTURES / "garbage.log")
     assert frames == []
     assert stats.first_bad == "line 1: 'candump: interface can0 not found'"
+
+
+def test_gzip_compressed_logs_are_read(tmp_path: Path) -> None:
+    import gzip
+
+    packed = tmp_path / "short.log.gz"
+    packed.write_bytes(gzip.compress((FIXTURES / "short.log").read_bytes()))
+    frames, stats = read_all(packed)
+    ref, _ = read_all(FIXTURES / "short.log")
+    assert stats.malformed_lines == 0
+    assert [bytes(m.data) for m in frames] == [bytes(m.data) for m in ref]

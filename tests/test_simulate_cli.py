@@ -29,7 +29,7 @@ def test_simulate_writes_sensor_truth_and_sidecar(tmp_path: Path) -> None:
     np.testing.assert_allclose(np.diff(data["time_s"]), 0.005, atol=1e-9)
     # Raw counts survive the CSV exactly: compare with the same run in Python.
     ref = run(Scenario(road_class="C", speed_kph=70, duration_s=2, seed=3,
-                       health={"fl": 0.7, "rr": 0.8}))
+                       health={"fl": 0.7, "rr": 0.8}, sensor="mems"))
     for c in ("fl", "fr", "rl", "rr"):
         np.testing.assert_array_equal(data[f"body_{c}_raw"], ref.body_raw[c])
         np.testing.assert_array_equal(data[f"wheel_{c}_raw"], ref.wheel_raw[c])

@@ -48,7 +48,9 @@ class Calibration:
     forget_shift: int  # R <- R - R >> forget_shift once per period
     ridge_q30: int  # added to the normalised diagonal (Q30) before the solve
     warmup_ticks: int  # no accumulation before this many valid ticks
-    holdoff_ticks: int  # no accumulation this long after a gate event (stop, clip, gap)
+    holdoff_ticks: int  # no accumulation this long after a clip or a missing sample
+    stop_holdoff_ticks: int  # ... and this long after a near-contact with the bumpstop
+    load_gate_min_est: int  # solves before the load estimate shifts the stop gate
     # Health: h = (theta_D / theta_X) * health_gain; Q16 gain per corner.
     health_gain_q16: tuple[int, int, int, int]
     # Load: ms_est = ms_gain / theta_X (kg); static travel change per kg.
@@ -71,6 +73,7 @@ class Calibration:
     conf_spread_ref_q15: int  # spread of h giving zero confidence
     conf_ticks_full: int  # valid ticks for full data confidence
     rough_ticks_hold: int  # ROAD_TOO_ROUGH shown this long after a clip
+    rough_stop_frac_q15: int  # ROAD_TOO_ROUGH above this near-stop fraction of the time
 
     def __post_init__(self) -> None:
         for f in fields(self):

@@ -97,17 +97,21 @@ class DamperEstimator:
         self.ticks = 0
         self.valid_ticks = [0, 0]  # accumulated (gated-in) ticks, saturating
         self.rough_hold = [0] * N_CORNERS
+        self.stop_ticks = [0] * N_CORNERS  # near-stop ticks in the current solve period
+        self.stop_frac_q15 = [0] * N_CORNERS  # EMA of the near-stop fraction per period
         # Per corner results.
         self.health_q15 = [0] * N_CORNERS
         self.h_ema_q15 = [0] * N_CORNERS
         self.spread_q15 = [Q15_MAX] * N_CORNERS
         self.n_est = [0] * N_CORNERS
         self.ms_est_kg = [0] * N_CORNERS
+        self.ms_gate_kg = [0] * N_CORNERS  # smoothed load estimate used by the stop gate
         self.conf_halfpct = [0] * N_CORNERS
         self.vrel_rms_q8v = [0] * N_CORNERS
         self.verdict = [LEARNING] * N_CORNERS
         self.state = [INIT] * N_CORNERS
         # Reciprocals for the confidence (computed once, off the sample path).
+        self._period_recip_q15 = div_sat(1 << 15, cal.solve_period_ticks, 15, 32)
         self._conf_data_q30 = div_sat(1, max(1, cal.conf_ticks_full), 30, 32)
         self._conf_spread_q30 = div_sat(1, max(1, cal.conf_spread_ref_q15), 30, 32)
         self._tri_i = [i for i in range(N_REGRESSORS) for _ in range(i, N_REGRESSORS)]
@@ -121,17 +125,18 @@ class DamperEstimator:
         k = cal.bp_shift
         half = 1 << (k - 1)
         ins = cal.in_shift
-        vk = self.vshift
-        vhalf = 1 << (vk - 1)
         self.ticks += 1
-        if vk < cal.vel_shift_final and self.ticks % cal.vel_gear_ticks == 0:
-            self.vshift = vk + 1
+        if self.vshift < cal.vel_shift_final and self.ticks % cal.vel_gear_ticks == 0:
+            self.vshift += 1
             # the mean tracker holds mean * 2**shift: rescale so the mean is unchanged
             for c in range(N_CORNERS):
                 self.vdc[c] = sat_s64(self.vdc[c] << 1, self.sat[c])
+        vk = self.vshift
+        vhalf = 1 << (vk - 1)
         clipw = cal.wheel_clip_raw
         clipb = cal.body_clip_raw
         gate = [False, False, False, False]
+        stop = [False, False, False, False]
         xr = [0] * N_CORNERS
         vr = [0] * N_CORNERS
         ar = [0] * N_CORNERS
@@ -191,12 +196,19 @@ class DamperEstimator:
             ms = self.vms[c]
             self.vms[c] = ms + ((v * v - ms) >> cal.vrel_rms_shift)
             # Stop proximity: dynamic compression plus the static shift from the load.
+            # The load estimate shifts the gate only once it is settled, and never below
+            # the design position, so an early low-confidence estimate cannot lock the
+            # axle out: the gate drops a few samples around each near-contact only
+            # (stop_holdoff_ticks), the regression keeps learning and corrects the load.
             stat = 0
-            if self.n_est[c] >= 10:
-                stat = (self.ms_est_kg[c] - cal.ms_design_kg[c]) * cal.travel_per_kg_q8x[c]
+            if self.n_est[c] >= cal.load_gate_min_est:
+                dm = self.ms_gate_kg[c] - cal.ms_design_kg[c]
+                if dm > 0:
+                    stat = dm * cal.travel_per_kg_q8x[c]
             # dynamic compression from the exact chain (band-passed X, q8x)
             if x0 + stat > cal.free_travel_q8x[c] - cal.stop_margin_q8x:
-                gate[c] = True
+                stop[c] = True
+                self.stop_ticks[c] += 1
             # --- remainder R(v) (table) and friction sign, each through L
             if v >= 0:
                 av = v
@@ -234,6 +246,8 @@ class DamperEstimator:
             yv = self.lp_y[ax].process_q31(_hp4(self.bp_y[ax], yb, k, half, self.sat[cl]))
             if gate[cl] or gate[cr]:
                 self.holdoff[ax] = max(self.holdoff[ax], cal.holdoff_ticks)
+            elif stop[cl] or stop[cr]:
+                self.holdoff[ax] = max(self.holdoff[ax], cal.stop_holdoff_ticks)
             if self.holdoff[ax] > 0:
                 self.holdoff[ax] -= 1
             else:
@@ -286,6 +300,11 @@ class DamperEstimator:
         n_new = self.n_acc[ax]
         self.n_acc[ax] = 0
         for c in (cl, cr):
+            # fraction of the period near the stop (Q15), EMA over ~8 periods
+            f_q15 = (self.stop_ticks[c] * self._period_recip_q15) >> 15
+            self.stop_ticks[c] = 0
+            self.stop_frac_q15[c] += (f_q15 - self.stop_frac_q15[c]) >> 3
+        for c in (cl, cr):
             ms = self.vms[c]
             self.vrel_rms_q8v[c] = isqrt_u64(ms if ms > 0 else 0)
         if n_new == 0 or self.valid_ticks[ax] < cal.solve_period_ticks:
@@ -301,7 +320,13 @@ class DamperEstimator:
             hq = 0 if hq < 0 else (65535 if hq > 65535 else hq)
             self.health_q15[c] = hq
             ms_q4 = ratio_q16(cal.ms_gain_q16[c], th[ix], 30 + e[ix] - e_r - 28, self.sat[c])
-            self.ms_est_kg[c] = (ms_q4 + 8) >> 4 if ms_q4 > 0 else 0
+            ms_kg = (ms_q4 + 8) >> 4 if ms_q4 > 0 else 0
+            ms_kg = ms_kg if ms_kg < 0x7FFF else 0x7FFF
+            self.ms_est_kg[c] = ms_kg
+            if self.n_est[c] == 0:
+                self.ms_gate_kg[c] = ms_kg
+            else:
+                self.ms_gate_kg[c] += (ms_kg - self.ms_gate_kg[c]) >> 3
             if self.n_est[c] == 0:
                 self.h_ema_q15[c] = hq
             else:
@@ -324,7 +349,9 @@ class DamperEstimator:
         for c in range(N_CORNERS):
             if self.ticks < cal.warmup_ticks:
                 s = INIT
-            elif self.rough_hold[c]:
+            elif self.rough_hold[c] or self.stop_frac_q15[c] > cal.rough_stop_frac_q15:
+                # clipped sensors, or the stop is reached so often that the spring-damper
+                # model does not hold: no verdict rather than a wrong one
                 s = ROAD_TOO_ROUGH
             elif self.n_est[c] and (self.ms_est_kg[c] < cal.ms_min_kg
                                     or self.ms_est_kg[c] > cal.ms_max_kg):

@@ -8,7 +8,7 @@
 
 from __future__ import annotations
 
-from tools.replay.engine import ReplayResult, Replayer, build_core, dtc_name, replay_file
+from tools.replay.engine import Replayer, ReplayResult, build_core, dtc_name, replay_file
 from tools.replay.logread import LogReadError, ReadStats, read_log
 from tools.replay.realtime import PlayStats, play_realtime
 

@@ -20,8 +20,7 @@ from typing import Any
 
 import can
 
-from dbc import CORNERS, codec, load_database
-from ecu import io
+from dbc import CORNERS, accel_sample_rate_hz, codec, load_database
 from ecu.node import EcuNode
 from tools.replay.logread import ReadStats, read_log
 
@@ -38,7 +37,7 @@ STATE_NAMES: dict[int, str] = {
 VALID_ESTIMATE_STATES = frozenset(k for k, v in STATE_NAMES.items() if v in ("OK", "WORN"))
 CDTC = 0x08  # ISO 14229-1 confirmedDTC status bit
 HEALTH_ONE_Q15 = 1 << 15
-TICK_S = 1.0 / (1000 // codec.message("ACCEL_FL").cycle_time)
+TICK_S = 1.0 / accel_sample_rate_hz()
 KNOWN_IDS = frozenset((m.frame_id, m.is_extended_frame) for m in load_database().messages)
 
 
@@ -148,6 +147,7 @@ class ReplayResult:
             "malformed_lines": s.malformed_lines,
             "first_malformed": s.first_bad,
             "unknown_frames": self.unknown_frames,
+            "frames_other": self.frames_other,
             "error_frames": s.error_frames,
             "remote_frames": s.remote_frames,
             "fd_frames": s.fd_frames,

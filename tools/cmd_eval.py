@@ -1,0 +1,93 @@
+"""`shockbench eval --suite quick|full [--jobs N] [--out DIR]`: the Monte Carlo campaign of
+plant + ECU, measured against the plant's truth; writes DIR/report.md (+ PNG figures),
+DIR/report.json and DIR/runs.json. See docs/results.md."""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from tools.cli import CliError
+
+
+def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
+    p = subparsers.add_parser(
+        "eval", help="run the evaluation campaign and write the report",
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--suite", choices=("quick", "full"), default="quick",
+                   help="quick: 14 short runs (minutes); full: the whole grid (hours of CPU)")
+    p.add_argument("--jobs", type=int, default=1, metavar="N",
+                   help="worker processes (default 1)")
+    p.add_argument("--out", type=Path, default=Path("eval-out"), metavar="DIR",
+                   help="report directory (default ./eval-out)")
+    p.add_argument("--only", metavar="RUN_ID[,RUN_ID]",
+                   help="just these runs of the suite (the exact reproduction of a run)")
+    p.add_argument("--runs", type=int, metavar="N",
+                   help="Monte Carlo draws of the suite (default: the suite's own)")
+    p.add_argument("--list", action="store_true", help="print the runs and their commands")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(run=run)
+    return p
+
+
+def _code_version() -> str:
+    try:
+        root = Path(__file__).resolve().parents[1]
+        rev = subprocess.run(["git", "-C", str(root), "rev-parse", "--short", "HEAD"],
+                             capture_output=True, text=True, timeout=5).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--", "ecu",
+                                "plant"], capture_output=True, text=True, timeout=5).stdout
+        return f"{rev}{' + uncommitted ecu/plant changes' if dirty.strip() else ''}" or "-"
+    except (OSError, subprocess.SubprocessError):
+        return "-"
+
+
+def run(args: argparse.Namespace) -> int:
+    from tools.evaluation import campaign, report
+
+    if args.jobs < 1:
+        raise CliError(f"--jobs must be >= 1, got {args.jobs}")
+    if args.runs is not None and args.runs < 0:
+        raise CliError(f"--runs must be >= 0, got {args.runs}")
+    specs = campaign.suite_runs(args.suite, args.runs)
+    if args.only:
+        try:
+            specs = campaign.select(specs, [r.strip() for r in args.only.split(",")
+                                            if r.strip()])
+        except ValueError as err:
+            raise CliError(str(err)) from None
+    if args.list:
+        for s in specs:
+            print(f"{s.run_id} [{s.tag}] {s.reproduce_command(args.suite)}")
+        return 0
+    if args.out.exists() and not args.out.is_dir():
+        raise CliError(f"--out {args.out}: not a directory")
+    argv = ["shockbench", "eval", "--suite", args.suite, "--jobs", str(args.jobs),
+            "--out", str(args.out)]
+    if args.only:
+        argv += ["--only", args.only]
+    if args.runs is not None:
+        argv += ["--runs", str(args.runs)]
+    t0 = time.perf_counter()
+    results = campaign.run_campaign(specs, args.suite, jobs=args.jobs,
+                                    progress=not args.no_progress)
+    wall = time.perf_counter() - t0
+    meta = {"suite": args.suite, "command": " ".join(argv),
+            "date": datetime.datetime.now().astimezone().isoformat(timespec="seconds"),
+            "code": _code_version(), "jobs": args.jobs, "wall_s": round(wall, 1)}
+    rep = report.build(results, meta)
+    try:
+        md = report.write(rep, results, args.out)
+    except OSError as err:
+        raise CliError(f"--out {args.out}: {err.strerror or err}") from None
+    t = rep["targets"]
+    print(f"{len(results)} runs in {wall:.0f} s -> {md}", file=sys.stderr)
+    for k, v in t.items():
+        print(f"  {k}: {v['value']} (target {v['target']}) {'ok' if v['pass'] else 'MISSED'}",
+              file=sys.stderr)
+    return 0

@@ -1,0 +1,170 @@
+"""The ECU over a simulation: bus counts in, the status the ECU would broadcast out.
+
+`run_ecu(result)` feeds `ecu.core.pipeline.EcuCore` (built by the live ECU's own
+`tools.cmd_ecu.build_core`) exactly what the live node (`ecu.node.EcuNode`) would give it
+for the frames `plant.frames.iter_frames(result)` puts on the bus, without encoding and
+decoding the frames: per tick the four corners' int16 counts, sample_ok True, and the
+speed raw value of the latest VEHICLE_SPEED frame (sent every 4th tick *after* that tick's
+ACCEL frames, so tick k sees the frame of tick 4 * floor((k - 1) / 4); tick 0 sees none,
+-1). The first OPERATION_CYCLE frame (tick 0, after the ACCEL frames) starts the operation
+cycle. It records what DAMPER_STATUS_<C> carries at the node's 100 ms cadence
+(tick % 20 == 0) plus the damper DTC status bytes. `run_ecu_frames` does the same through
+the replay engine's bus-free copy of the live node (the frames are really encoded, E2E
+protected, decoded): the tests compare the two.
+
+This is the streaming core; a bit-identical batch form can replace `run_ecu` later
+(same signature, same EcuTrace).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from dbc import CORNERS, codec
+from plant.frames import speed_raw, ticks_per_frame
+
+N_CORNERS = len(CORNERS)
+STATUS_EVERY_TICKS = ticks_per_frame("DAMPER_STATUS_FL")  # 20: the node's status cadence
+SPEED_EVERY_TICKS = ticks_per_frame("VEHICLE_SPEED")  # 4
+TICK_S = 1.0 / (1000 // (codec.message("ACCEL_FL").cycle_time or 5))
+CDTC = 0x08  # ISO 14229-1 confirmedDTC
+HEALTH_ONE_Q15 = 1 << 15
+
+
+@dataclass(frozen=True)
+class EcuTrace:
+    """What the ECU reported, sampled every `STATUS_EVERY_TICKS` ticks (arrays of n rows).
+
+    `tick` (n,), `state`, `health_q15`, `confidence_halfpct` (n, 4) ints as in
+    DAMPER_STATUS; `damper_dtc_status` (n, 4) the status byte of each corner's service-damper
+    DTC. Row i is the status after stepping tick `tick[i]`.
+    """
+
+    tick: np.ndarray
+    state: np.ndarray
+    health_q15: np.ndarray
+    confidence_halfpct: np.ndarray
+    damper_dtc_status: np.ndarray
+
+    @property
+    def time_s(self) -> np.ndarray:
+        return self.tick * TICK_S
+
+    @property
+    def confirmed(self) -> np.ndarray:
+        """(n, 4) bool: service-damper DTC confirmed."""
+        return (self.damper_dtc_status & CDTC) != 0
+
+    def health(self) -> np.ndarray:
+        """(n, 4) reported health as a fraction (1.0 = nominal)."""
+        return self.health_q15 / HEALTH_ONE_Q15
+
+
+def damper_dtc_indices() -> tuple[int, ...]:
+    """Index of each corner's service-damper DTC in CoreOutput.dtc_codes."""
+    from ecu.core.dtc import DTC_CODES, DtcKind, dtc_code
+
+    return tuple(DTC_CODES.index(dtc_code(DtcKind.DAMPER, c)) for c in range(N_CORNERS))
+
+
+def default_core(calibration: Any = None) -> Any:
+    """The EcuCore the live `shockbench ecu` runs (fresh DTC memory)."""
+    from tools.replay.engine import build_core
+
+    return build_core(calibration)
+
+
+def _counts(result: Any, which: str) -> list[list[int]]:
+    raw = getattr(result, which)
+    missing = [c for c in CORNERS if c.lower() not in raw]
+    if missing:
+        raise ValueError(f"the ECU needs all four corners; result lacks {', '.join(missing)}")
+    return [np.asarray(raw[c.lower()], dtype=np.int64).tolist() for c in CORNERS]
+
+
+def run_ecu(result: Any, core: Any = None,
+            on_status: Callable[[int, Any], None] | None = None) -> EcuTrace:
+    """Step the ECU over every tick of `result` (a plant.sim.SimResult or anything with
+    `body_raw`, `wheel_raw`, `speed_kph`); returns the status trace (see module docstring)."""
+    from ecu.core.pipeline import CoreInput
+
+    core = core if core is not None else default_core()
+    body = _counts(result, "body_raw")
+    wheel = _counts(result, "wheel_raw")
+    speed_kph = np.asarray(result.speed_kph, dtype=float).tolist()
+    n = len(speed_kph)
+    dtc_idx = damper_dtc_indices()
+    ok = (True,) * N_CORNERS
+    b0, b1, b2, b3 = body
+    w0, w1, w2, w3 = wheel
+    rows_tick: list[int] = []
+    rows: list[tuple[int, ...]] = []
+    speed = -1
+    step = core.step
+    for k in range(n):
+        out = step(CoreInput(k, (b0[k], b1[k], b2[k], b3[k]), (w0[k], w1[k], w2[k], w3[k]),
+                             ok, speed))
+        if k % SPEED_EVERY_TICKS == 0:  # this tick's VEHICLE_SPEED frame follows its ACCELs
+            speed = speed_raw(speed_kph[k])
+        if k == 0:  # the first OPERATION_CYCLE frame (IGNITION on) follows tick 0
+            core.start_operation_cycle()
+        if k % STATUS_EVERY_TICKS == 0:
+            rows_tick.append(k)
+            rows.append(_row(out, dtc_idx))
+            if on_status is not None:
+                on_status(k, out)
+    return _trace(rows_tick, rows)
+
+
+def _row(out: Any, dtc_idx: Sequence[int]) -> tuple[int, ...]:
+    cs = out.corners
+    st = out.dtc_status
+    return (cs[0].state, cs[1].state, cs[2].state, cs[3].state,
+            cs[0].health_q15, cs[1].health_q15, cs[2].health_q15, cs[3].health_q15,
+            cs[0].confidence_halfpct, cs[1].confidence_halfpct, cs[2].confidence_halfpct,
+            cs[3].confidence_halfpct,
+            st[dtc_idx[0]], st[dtc_idx[1]], st[dtc_idx[2]], st[dtc_idx[3]])
+
+
+def _trace(ticks: list[int], rows: list[tuple[int, ...]]) -> EcuTrace:
+    a = np.array(rows, dtype=np.int64).reshape(-1, 4 * N_CORNERS)
+    return EcuTrace(tick=np.array(ticks, dtype=np.int64), state=a[:, 0:4],
+                    health_q15=a[:, 4:8], confidence_halfpct=a[:, 8:12],
+                    damper_dtc_status=a[:, 12:16])
+
+
+def run_ecu_frames(result: Any, core: Any = None) -> EcuTrace:
+    """The same trace from real frames: plant.frames.iter_frames -> the replay engine's
+    bus-free live node (E2E, tick alignment, speed and cycle handling all from ecu.node) ->
+    the DAMPER_STATUS_<C> and DTC_REPORT frames it sends, decoded."""
+    from plant.frames import iter_frames
+    from tools.replay.engine import Replayer
+
+    replayer = Replayer(core if core is not None else default_core(), keep_outputs=True)
+    replayer.feed_all(iter_frames(result))
+    outputs = list(replayer.result.outputs)  # before finish() appends its final report
+    status_ids = {codec.message(f"DAMPER_STATUS_{c}").frame_id: i for i, c in enumerate(CORNERS)}
+    dtc_id = codec.message("DTC_REPORT").frame_id
+    dtc_idx = damper_dtc_indices()
+    dtc_now = [0] * N_CORNERS
+    by_time: dict[float, list[int]] = {}  # sample time -> 16-int row being filled
+    order: list[float] = []
+    for msg in outputs:
+        sig = codec.decode(msg, check_crc=False).signals
+        row = by_time.get(msg.timestamp)
+        if msg.arbitration_id in status_ids:
+            if row is None:
+                row = by_time[msg.timestamp] = [0] * (4 * N_CORNERS)
+                order.append(msg.timestamp)
+            c = status_ids[msg.arbitration_id]
+            row[c], row[4 + c], row[8 + c] = sig["STATE"], sig["HEALTH"], sig["CONFIDENCE"]
+        elif msg.arbitration_id == dtc_id and sig["DTC_INDEX"] in dtc_idx:
+            dtc_now[dtc_idx.index(sig["DTC_INDEX"])] = sig["DTC_STATUS"]
+        if row is not None:
+            row[12:16] = dtc_now
+    ticks = [int(round(t / TICK_S)) for t in order]
+    return _trace(ticks, [tuple(by_time[t]) for t in order])
