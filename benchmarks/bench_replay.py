@@ -142,9 +142,15 @@ def main() -> None:
         path = args.log or Path(tmp) / "bench.log"
         if args.log is None:
             make_log(path, args.seconds)
-        t_floor, n_floor = best_of(args.repeat, lambda: floor(path))
-        t_read, n_read = best_of(args.repeat, lambda: read_only(path))
-        t_replay, (n, digest) = best_of(args.repeat, lambda: replay(path))
+        # interleaved, best of N each: the machine is shared, load comes and goes
+        t_floor = t_read = t_replay = float("inf")
+        for _ in range(args.repeat):
+            t, n_floor = best_of(1, lambda: floor(path))
+            t_floor = min(t_floor, t)
+            t, n_read = best_of(1, lambda: read_only(path))
+            t_read = min(t_read, t)
+            t, (n, digest) = best_of(1, lambda: replay(path))
+            t_replay = min(t_replay, t)
         fps = n / t_replay
         print(f"log: {path.name if args.log else f'{args.seconds:g} s synthetic'}, {n} frames")
         print(f"floor  (LogReader + cantools decode): {n_floor / t_floor:10.0f} frames/s")

@@ -60,7 +60,8 @@ def test_200hz_csv_gives_exactly_the_plants_frames(tmp_path: Path) -> None:
     assert set(replayed.corners) == {"FL", "FR", "RL", "RR"}
 
 
-def test_1000hz_sine_resamples_to_the_analytic_values(tmp_path: Path) -> None:
+@pytest.mark.parametrize("rate_hz", [1000.0, 1000.0 / 3.0, 512.0])
+def test_sine_resamples_to_the_analytic_values(rate_hz: float, tmp_path: Path) -> None:
     g = STANDARD_GRAVITY_MPS2
 
     def body(t):
@@ -69,13 +70,14 @@ def test_1000hz_sine_resamples_to_the_analytic_values(tmp_path: Path) -> None:
     def wheel(t):
         return g + 20.0 * np.sin(2 * np.pi * 12.0 * t + 0.3)
 
-    src = write_csv(tmp_path / "in.csv", 1000.0, 4.0, body, wheel)
+    src = write_csv(tmp_path / "in.csv", rate_hz, 4.0, body, wheel)
     out = tmp_path / "out.log"
     assert cli.main(["import-csv", str(src), "-o", str(out)]) == 0
     counts = body_counts(out)
     wheel_counts = body_counts(out, signal="WHEEL_ACCEL")
     t = np.arange(len(counts)) / 200.0
-    assert len(counts) == 800  # 0 .. 3.995 s at 200 Hz (the last CSV row is at 3.999 s)
+    last_s = (int(round(4.0 * rate_hz)) - 1) / rate_hz
+    assert len(counts) == int(last_s * 200) + 1  # every 5 ms tick up to the last CSV row
     inner = slice(40, -40)  # the filter's start-up at both ends
     # the pass band (< 80 Hz) is kept within a few LSB (1 LSB = 4.8 mm/s^2)
     assert np.max(np.abs(counts - np.rint(body(t) / ACCEL_LSB_MPS2))[inner]) <= 2

@@ -1,11 +1,12 @@
 """`shockbench eval --suite quick|full [--jobs N] [--out DIR]`: the Monte Carlo campaign of
 plant + ECU, measured against the plant's truth; writes DIR/report.md (+ PNG figures),
-DIR/report.json and DIR/runs.json. See docs/results.md."""
+DIR/report.json and DIR/runs.jsonl (every run). See docs/results.md."""
 
 from __future__ import annotations
 
 import argparse
 import datetime
+import json
 import subprocess
 import sys
 import time
@@ -29,6 +30,12 @@ def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
                    help="just these runs of the suite (the exact reproduction of a run)")
     p.add_argument("--runs", type=int, metavar="N",
                    help="Monte Carlo draws of the suite (default: the suite's own)")
+    p.add_argument("--publish", type=Path, metavar="FILE.md",
+                   help="also copy the report to FILE.md (figures to FILE/), e.g. "
+                        "docs/results.md")
+    p.add_argument("--from-runs", type=Path, metavar="RUNS.jsonl",
+                   help="rebuild the report from the runs saved by an earlier campaign "
+                        "(DIR/runs.jsonl) instead of running them")
     p.add_argument("--list", action="store_true", help="print the runs and their commands")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(run=run)
@@ -45,6 +52,25 @@ def _code_version() -> str:
         return f"{rev}{' + uncommitted ecu/plant changes' if dirty.strip() else ''}" or "-"
     except (OSError, subprocess.SubprocessError):
         return "-"
+
+
+def _load_runs(path: Path, specs: list[Any]) -> list[dict[str, Any]]:
+    """Saved run results (one JSON object a line), in the order of `specs` (those present)."""
+    if not path.is_file():
+        raise CliError(f"--from-runs {path}: no such file")
+    by_id: dict[str, dict[str, Any]] = {}
+    for n, line in enumerate(path.read_text().splitlines(), 1):
+        if not line.strip():
+            continue
+        try:
+            r = json.loads(line)
+            by_id[r["run_id"]] = r
+        except (ValueError, KeyError, TypeError):
+            raise CliError(f"--from-runs {path}:{n}: not a saved run") from None
+    out = [by_id[s.run_id] for s in specs if s.run_id in by_id]
+    if not out:
+        raise CliError(f"--from-runs {path}: none of the suite's runs")
+    return out
 
 
 def run(args: argparse.Namespace) -> int:
@@ -73,9 +99,25 @@ def run(args: argparse.Namespace) -> int:
         argv += ["--only", args.only]
     if args.runs is not None:
         argv += ["--runs", str(args.runs)]
+    if args.from_runs is not None:
+        argv += ["--from-runs", str(args.from_runs)]
+    if args.publish is not None:
+        argv += ["--publish", str(args.publish)]
+        if not args.publish.parent.is_dir():
+            raise CliError(f"--publish {args.publish}: directory {args.publish.parent} "
+                           "does not exist")
     t0 = time.perf_counter()
-    results = campaign.run_campaign(specs, args.suite, jobs=args.jobs,
-                                    progress=not args.no_progress)
+    if args.from_runs is not None:
+        results = _load_runs(args.from_runs, specs)
+    else:
+        args.out.mkdir(parents=True, exist_ok=True)
+        with (args.out / "runs.jsonl").open("w") as sink:
+            def save(r: dict[str, Any]) -> None:
+                sink.write(json.dumps(r) + "\n")
+                sink.flush()
+
+            results = campaign.run_campaign(specs, args.suite, jobs=args.jobs,
+                                            progress=not args.no_progress, on_result=save)
     wall = time.perf_counter() - t0
     meta = {"suite": args.suite, "command": " ".join(argv),
             "date": datetime.datetime.now().astimezone().isoformat(timespec="seconds"),
@@ -85,6 +127,11 @@ def run(args: argparse.Namespace) -> int:
         md = report.write(rep, results, args.out)
     except OSError as err:
         raise CliError(f"--out {args.out}: {err.strerror or err}") from None
+    if args.publish is not None:
+        try:
+            report.publish(md, args.publish)
+        except OSError as err:
+            raise CliError(f"--publish {args.publish}: {err.strerror or err}") from None
     t = rep["targets"]
     print(f"{len(results)} runs in {wall:.0f} s -> {md}", file=sys.stderr)
     for k, v in t.items():

@@ -111,7 +111,7 @@ class DamperEstimator:
         self.verdict = [LEARNING] * N_CORNERS
         self.state = [INIT] * N_CORNERS
         # Reciprocals for the confidence (computed once, off the sample path).
-        self._period_recip_q15 = div_sat(1 << 15, cal.solve_period_ticks, 15, 32)
+        self._period_recip_q23 = div_sat(1, cal.solve_period_ticks, 23, 32)
         self._conf_data_q30 = div_sat(1, max(1, cal.conf_ticks_full), 30, 32)
         self._conf_spread_q30 = div_sat(1, max(1, cal.conf_spread_ref_q15), 30, 32)
         self._tri_i = [i for i in range(N_REGRESSORS) for _ in range(i, N_REGRESSORS)]
@@ -301,7 +301,7 @@ class DamperEstimator:
         self.n_acc[ax] = 0
         for c in (cl, cr):
             # fraction of the period near the stop (Q15), EMA over ~8 periods
-            f_q15 = (self.stop_ticks[c] * self._period_recip_q15) >> 15
+            f_q15 = (self.stop_ticks[c] * self._period_recip_q23) >> 8
             self.stop_ticks[c] = 0
             self.stop_frac_q15[c] += (f_q15 - self.stop_frac_q15[c]) >> 3
         for c in (cl, cr):

@@ -1,4 +1,4 @@
-"""The campaign report: `report.json` (aggregates), `runs.json` (every run), `report.md`
+"""The campaign report: `report.json` (aggregates) and `report.md`
 with PNG figures (matplotlib, Agg backend)."""
 
 from __future__ import annotations
@@ -80,14 +80,30 @@ def build(results: Sequence[dict[str, Any]], meta: dict[str, Any]) -> dict[str, 
 
 # ---- writing -----------------------------------------------------------------------------
 def write(report: dict[str, Any], results: Sequence[dict[str, Any]], out_dir: Path) -> Path:
-    """report.json, runs.json, the figures and report.md into out_dir; returns report.md."""
+    """report.json, the figures and report.md into out_dir; returns report.md."""
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "report.json").write_text(json.dumps(report, indent=1) + "\n")
-    (out_dir / "runs.json").write_text(json.dumps(list(results)) + "\n")
     figures = write_figures(report, results, out_dir)
     md = out_dir / "report.md"
     md.write_text(markdown(report, figures))
     return md
+
+
+def publish(report_md: Path, target_md: Path) -> Path:
+    """Copy report.md to target_md (e.g. docs/results.md) and its figures to a folder named
+    after it (docs/results/), links rewritten; report.json goes along."""
+    import re
+    import shutil
+
+    fig_dir = target_md.with_suffix("")
+    fig_dir.mkdir(parents=True, exist_ok=True)
+    text = report_md.read_text()
+    for name in re.findall(r"!\[[^\]]*\]\(([^)]+\.png)\)", text):
+        shutil.copyfile(report_md.parent / name, fig_dir / name)
+        text = text.replace(f"]({name})", f"]({fig_dir.name}/{name})")
+    shutil.copyfile(report_md.parent / "report.json", fig_dir / "report.json")
+    target_md.write_text(text)
+    return target_md
 
 
 def _f(x: Any, nd: int = 3) -> str:

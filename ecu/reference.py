@@ -1,0 +1,283 @@
+"""Float reference of the damper-health estimator (numpy / scipy), for tests and evaluation.
+
+The same algorithm as `ecu.core.estimator.DamperEstimator`, written independently in
+floating point: the linear filters are `scipy.signal.lfilter` runs over the whole log, the
+normal equations are numpy outer products per solve period, the solve is
+`numpy.linalg.solve`. Only the gate (it depends on the running load estimate) and the
+velocity estimate's gear-shifted corner are stepped sample by sample. The calibration is
+the integer one, read as real numbers (coefficient = word * 2**-fraction_bits), so the two
+implementations differ only by the integer rounding. Never imported by ecu/core.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import signal
+
+from ecu.core.calibration import N_REGRESSORS, Calibration
+
+N_CORNERS = 4
+AXLES = ((0, 1, 2, 3), (2, 3, 0, 1))
+# State values (DBC DAMPER_STATUS STATE), as in ecu.core.estimator.
+INIT, LEARNING, OK, WORN, NOT_ENOUGH_EXCITATION, ROAD_TOO_ROUGH, SENSOR_FAULT, \
+    NO_VERDICT_LOAD = range(8)
+
+
+@dataclass(frozen=True)
+class ReferenceResult:
+    """Per solve period (1 s) and corner: the estimates after the period's last tick."""
+
+    tick: np.ndarray  # (n_periods,) tick count at the end of each period
+    health: np.ndarray  # (n_periods, 4) smoothed health (fraction of nominal), nan before
+    load_kg: np.ndarray  # (n_periods, 4) latest load estimate, nan before
+    confidence: np.ndarray  # (n_periods, 4) 0..1
+    state: np.ndarray  # (n_periods, 4) state values
+
+
+def _hp1(x: np.ndarray, k: int) -> np.ndarray:
+    p = 1.0 - 2.0 ** -k
+    return signal.lfilter([1.0, -1.0], [1.0, -p], x)
+
+
+def _leaky(x: np.ndarray, k: int) -> np.ndarray:
+    p = 1.0 - 2.0 ** -k
+    return signal.lfilter([1.0], [1.0, -p], x)
+
+
+class FloatEstimator:
+    """Runs a whole log (counts arrays, shape (n, 4), order FL FR RL RR) in float."""
+
+    def __init__(self, cal: Calibration) -> None:
+        self.cal = cal
+        sc = 2.0 ** -(31 - cal.lp_post_shift)
+        b0, b1, b2, na1, na2 = (w * sc for w in cal.lp_stage_q31)
+        self._lp = (np.array([b0, b1, b2]), np.array([1.0, -na1, -na2]))
+
+    # -------------------------------------------------------------- linear filters
+    def _lpf(self, x: np.ndarray) -> np.ndarray:
+        return signal.lfilter(self._lp[0], self._lp[1], x)
+
+    def _band(self, x: np.ndarray) -> np.ndarray:
+        """L = LP * HP1**4, the filter every term passes."""
+        k = self.cal.bp_shift
+        for _ in range(4):
+            x = _hp1(x, k)
+        return self._lpf(x)
+
+    def _velocity(self, a: np.ndarray) -> np.ndarray:
+        """Double high-pass integrated relative acceleration, gear-shifted corner (q8v)."""
+        cal = self.cal
+        n = a.size
+        v_out = np.empty(n)
+        vk = cal.vel_shift_start
+        m = 0.0
+        v = 0.0
+        ahp_prev = 0.0
+        for i in range(n):
+            tick = i + 1
+            if vk < cal.vel_shift_final and tick % cal.vel_gear_ticks == 0:
+                vk += 1
+            e = 2.0 ** -vk
+            m += (a[i] - m) * e
+            ahp = a[i] - m
+            v = v * (1.0 - e) + 0.5 * (ahp + ahp_prev)
+            ahp_prev = ahp
+            v_out[i] = v
+        return v_out
+
+    def _remainder(self, v: np.ndarray) -> np.ndarray:
+        cal = self.cal
+        bp = np.array(cal.rem_v_q8v, float)
+        out = np.empty_like(v)
+        for sign, vals, slopes in ((1, cal.rem_comp_q8v, cal.rem_slope_comp_q16),
+                                   (-1, cal.rem_reb_q8v, cal.rem_slope_reb_q16)):
+            sel = v >= 0 if sign > 0 else v < 0
+            av = np.abs(v[sel])
+            j = np.clip(np.searchsorted(bp, av, side="right") - 1, 0, bp.size - 1)
+            r = np.array(vals, float)[j] + (av - bp[j]) * np.array(slopes, float)[j] / 65536.0
+            out[sel] = sign * r
+        return out
+
+    # -------------------------------------------------------------- the run
+    def run(self, body: np.ndarray, wheel: np.ndarray,
+            ok: np.ndarray | None = None) -> ReferenceResult:
+        cal = self.cal
+        body = np.asarray(body, float)
+        wheel = np.asarray(wheel, float)
+        n = body.shape[0]
+        ok = np.ones((n, 4), bool) if ok is None else np.asarray(ok, bool)
+        k = cal.bp_shift
+        ins = 2.0 ** cal.in_shift
+        a = (wheel - body) * ins
+        xr = np.zeros((n, 4))
+        x0 = np.zeros((n, 4))
+        vr = np.zeros((n, 4))
+        ar = np.zeros((n, 4))
+        dr = np.zeros((n, 4))
+        fr = np.zeros((n, 4))
+        vhat = np.zeros((n, 4))
+        for c in range(4):
+            s = _leaky(_leaky(_hp1(_hp1(a[:, c], k), k), k), k)
+            xx = self._lpf(s)
+            x0[:, c] = xx
+            xp = np.concatenate([[0.0, 0.0], xx])
+            xr[:, c] = xp[1:-1]
+            vr[:, c] = 0.5 * (xp[2:] - xp[:-2])
+            ar[:, c] = xp[2:] - 2 * xp[1:-1] + xp[:-2]
+            v = self._velocity(a[:, c])
+            vhat[:, c] = v
+            rbp = self._band(self._remainder(v))
+            fv = np.clip(v * cal.fric_gain_q16 / 65536.0, -16384.0, 16384.0)
+            dr[:, c] = vr[:, c] + rbp
+            fr[:, c] = self._band(fv)
+        yv = np.stack([self._band((body[:, 0] + body[:, 1]) * ins * 0.5),
+                       self._band((body[:, 2] + body[:, 3]) * ins * 0.5)], 1)
+        sx, sd, sf, sa = (2.0 ** -cal.reg_shift_x, 2.0 ** -cal.reg_shift_d,
+                          2.0 ** -cal.reg_shift_f, 2.0 ** -cal.reg_shift_a)
+        lim = float(cal.reg_limit)
+        phi = np.empty((2, n, N_REGRESSORS))
+        for ax in range(2):
+            cl, cr, ol, orr = AXLES[ax]
+            phi[ax] = np.clip(np.stack(
+                [xr[:, cl] * sx, xr[:, cr] * sx, dr[:, cl] * sd, dr[:, cr] * sd,
+                 fr[:, cl] * sf, fr[:, cr] * sf, ar[:, cl] * sa, ar[:, cr] * sa,
+                 (xr[:, ol] + xr[:, orr]) * sx * 0.5, (dr[:, ol] + dr[:, orr]) * sd * 0.5],
+                1), -lim, lim)
+        yv = np.clip(yv, -lim, lim)
+        # sensor clips and gaps (feedback-free)
+        clip = ((np.abs(wheel) >= cal.wheel_clip_raw) | (np.abs(body) >= cal.body_clip_raw))
+        hard_gate = clip | ~ok
+        return self._accumulate(n, phi, yv, x0, vhat, hard_gate, clip)
+
+    def _accumulate(self, n: int, phi: np.ndarray, yv: np.ndarray, x0: np.ndarray,
+                    vhat: np.ndarray, hard_gate: np.ndarray, clip: np.ndarray) -> ReferenceResult:
+        cal = self.cal
+        per = cal.solve_period_ticks
+        lam = 1.0 - 2.0 ** -cal.forget_shift
+        ms_design = np.array(cal.ms_design_kg, float)
+        tpk = np.array(cal.travel_per_kg_q8x, float)
+        thr = np.array(cal.free_travel_q8x, float) - cal.stop_margin_q8x
+        hgain = np.array(cal.health_gain_q16, float) / 65536.0
+        mgain = np.array(cal.ms_gain_q16, float) / 65536.0
+        vms_e = 2.0 ** -cal.vrel_rms_shift
+        rr = np.zeros((2, N_REGRESSORS, N_REGRESSORS))
+        ry = np.zeros((2, N_REGRESSORS))
+        holdoff = [cal.warmup_ticks, cal.warmup_ticks]
+        valid = [0, 0]
+        n_acc = [0, 0]
+        acc_mask: list[list[int]] = [[], []]
+        h_ema = np.full(4, np.nan)
+        spread = np.ones(4)
+        n_est = np.zeros(4, int)
+        ms_est = np.zeros(4)
+        ms_gate = np.zeros(4)
+        conf = np.zeros(4)
+        vms = np.zeros(4)
+        vrms = np.zeros(4)
+        stop_ticks = np.zeros(4)
+        stop_frac = np.zeros(4)
+        rough_hold = np.zeros(4, int)
+        verdict = [LEARNING] * 4
+        out_t, out_h, out_m, out_c, out_s = [], [], [], [], []
+        for i in range(n):
+            tick = i + 1
+            vms += (vhat[i] ** 2 - vms) * vms_e
+            for c in range(4):
+                if clip[i, c]:
+                    rough_hold[c] = cal.rough_ticks_hold
+                elif rough_hold[c]:
+                    rough_hold[c] -= 1
+            stat = np.where(n_est >= cal.load_gate_min_est,
+                            np.maximum(ms_gate - ms_design, 0.0) * tpk, 0.0)
+            stop = x0[i] + stat > thr
+            stop_ticks += stop
+            for ax in range(2):
+                cl, cr = AXLES[ax][0], AXLES[ax][1]
+                if hard_gate[i, cl] or hard_gate[i, cr]:
+                    holdoff[ax] = max(holdoff[ax], cal.holdoff_ticks)
+                elif stop[cl] or stop[cr]:
+                    holdoff[ax] = max(holdoff[ax], cal.stop_holdoff_ticks)
+                if holdoff[ax] > 0:
+                    holdoff[ax] -= 1
+                else:
+                    acc_mask[ax].append(i)
+                    n_acc[ax] += 1
+                    valid[ax] += 1
+                if tick % per == ax * (per >> 1):
+                    idx = np.array(acc_mask[ax], int)
+                    acc_mask[ax] = []
+                    if idx.size:
+                        p = phi[ax, idx]
+                        rr[ax] += p.T @ p
+                        ry[ax] += p.T @ yv[idx, ax]
+                    rr[ax] *= lam
+                    ry[ax] *= lam
+                    for c in (cl, cr):
+                        stop_frac[c] += (stop_ticks[c] / per - stop_frac[c]) / 8.0
+                        stop_ticks[c] = 0
+                        vrms[c] = np.sqrt(max(vms[c], 0.0))
+                    n_new = n_acc[ax]
+                    n_acc[ax] = 0
+                    if n_new == 0 or valid[ax] < per:
+                        continue
+                    th = np.linalg.lstsq(rr[ax], ry[ax], rcond=None)[0]
+                    for side, c in ((0, cl), (1, cr)):
+                        if th[side] <= 0:
+                            continue
+                        hq = float(np.clip(th[2 + side] / th[side] * hgain[c], 0.0, 2.0))
+                        ms_est[c] = mgain[c] / th[side]
+                        ms_gate[c] = ms_est[c] if n_est[c] == 0 else (
+                            ms_gate[c] + (ms_est[c] - ms_gate[c]) / 8.0)
+                        if n_est[c] == 0:
+                            h_ema[c] = hq
+                        else:
+                            h_ema[c] += (hq - h_ema[c]) / 8.0
+                            spread[c] += (abs(hq - h_ema[c]) - spread[c]) / 8.0
+                        n_est[c] += 1
+                        data = min(valid[ax], cal.conf_ticks_full) / cal.conf_ticks_full
+                        sp = spread[c] / (cal.conf_spread_ref_q15 / 32768.0)
+                        conf[c] = data * max(0.0, 1.0 - sp)
+            if tick % per == 0:
+                st = self._states(tick, rough_hold, stop_frac, n_est, ms_est, vrms, conf,
+                                  h_ema, verdict)
+                out_t.append(tick)
+                out_h.append(h_ema.copy())
+                out_m.append(np.where(n_est > 0, ms_est, np.nan))
+                out_c.append(conf.copy())
+                out_s.append(st)
+        return ReferenceResult(np.array(out_t), np.array(out_h).reshape(-1, 4),
+                               np.array(out_m).reshape(-1, 4), np.array(out_c).reshape(-1, 4),
+                               np.array(out_s, int).reshape(-1, 4))
+
+    def _states(self, tick: int, rough_hold: np.ndarray, stop_frac: np.ndarray,
+                n_est: np.ndarray, ms_est: np.ndarray, vrms: np.ndarray, conf: np.ndarray,
+                h_ema: np.ndarray, verdict: list[int]) -> list[int]:
+        cal = self.cal
+        out = []
+        worn, okv = cal.worn_q15 / 32768.0, cal.ok_q15 / 32768.0
+        for c in range(4):
+            if tick < cal.warmup_ticks:
+                s = INIT
+            elif rough_hold[c] or stop_frac[c] > cal.rough_stop_frac_q15 / 32768.0:
+                s = ROAD_TOO_ROUGH
+            elif n_est[c] and not cal.ms_min_kg <= ms_est[c] <= cal.ms_max_kg:
+                s = NO_VERDICT_LOAD
+            elif vrms[c] < cal.vrel_min_q8v:
+                s = NOT_ENOUGH_EXCITATION
+            elif conf[c] * 200.0 < cal.conf_min_halfpct:
+                s = LEARNING
+            else:
+                h = h_ema[c]
+                v = verdict[c]
+                if h < worn:
+                    v = WORN
+                elif h > okv:
+                    v = OK
+                elif v not in (OK, WORN):
+                    v = WORN if h < 0.5 * (worn + okv) else OK
+                verdict[c] = v
+                s = v
+            out.append(s)
+        return out

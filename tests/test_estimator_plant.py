@@ -1,0 +1,137 @@
+"""The damper-health estimator on the project's own plant (plant.sim.run, MEMS sensors).
+
+The expectation is the plant's ground truth (the health each damper was built with), not a
+recorded ECU result. Fast cases run by default; the campaign grid is @pytest.mark.slow.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+import pytest
+
+from ecu.calibration_io import load_calibration
+from ecu.core.dtc import CDTC, DTC_CODES, TF
+from ecu.core.estimator import NO_VERDICT_LOAD, OK, ROAD_TOO_ROUGH, WORN, DamperEstimator
+from ecu.core.pipeline import CoreInput, EcuCore
+from plant.scenario import Scenario
+from plant.sim import run
+
+CAL = load_calibration()
+FS = 200
+
+
+@lru_cache(maxsize=None)
+def _sim(road: str, kph: float, dur_s: float, health: tuple[float, ...], seed: int = 1,
+         model: str = "full", load: tuple[float, ...] | None = None,
+         friction_n: float = 50.0) -> tuple[np.ndarray, np.ndarray]:
+    r = run(Scenario(road_class=road, speed_kph=kph, duration_s=dur_s, seed=seed, model=model,
+                     sensor="mems", health=health, load_kg=load, friction_n=friction_n))
+    body = np.stack([r.body_raw[c] for c in r.corners], 1)
+    wheel = np.stack([r.wheel_raw[c] for c in r.corners], 1)
+    return body, wheel
+
+
+def _estimate(body: np.ndarray, wheel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """States and smoothed health (fraction) after every 1 s window."""
+    est = DamperEstimator(CAL)
+    ok = (True,) * 4
+    states, health = [], []
+    for n, (b, w) in enumerate(zip(body.tolist(), wheel.tolist(), strict=True)):
+        est.step(tuple(b), tuple(w), ok)
+        if (n + 1) % FS == 0:
+            states.append(list(est.state))
+            health.append([h / 32768 for h in est.h_ema_q15])
+    return np.array(states), np.array(health)
+
+
+def _check_verdicts(states: np.ndarray, health: np.ndarray, truth: tuple[float, ...]) -> None:
+    for c, h in enumerate(truth):
+        if h >= 0.9:
+            assert not (states[:, c] == WORN).any(), f"false WORN at corner {c} (h={h})"
+        if h <= 0.75:
+            assert states[-1, c] == WORN, f"corner {c} (h={h}) not WORN: {states[-1, c]}"
+        if states[-1, c] in (OK, WORN):
+            assert abs(health[-1, c] - h) < 0.06, f"corner {c}: {health[-1, c]:.3f} vs {h}"
+
+
+def test_full_vehicle_worn_and_healthy_corners_class_c() -> None:
+    truth = (0.7, 1.0, 0.9, 0.7)
+    states, health = _estimate(*_sim("C", 60.0, 150.0, truth))
+    _check_verdicts(states, health, truth)
+
+
+def test_full_vehicle_class_b_fast_with_high_friction() -> None:
+    truth = (1.0, 0.7, 0.75, 0.9)
+    states, health = _estimate(*_sim("B", 80.0, 150.0, truth, seed=3, friction_n=150.0))
+    _check_verdicts(states, health, truth)
+
+
+def test_quarter_car_model() -> None:
+    truth = (0.7, 1.0, 1.0, 0.9)
+    states, health = _estimate(*_sim("C", 60.0, 150.0, truth, model="quarter"))
+    _check_verdicts(states, health, truth)
+
+
+def test_log_starting_while_driving_needs_no_standstill() -> None:
+    truth = (0.7, 1.0, 1.0, 0.9)
+    body, wheel = _sim("C", 60.0, 170.0, truth)
+    start = 40 * FS  # the ECU wakes up 40 s into the drive
+    states, health = _estimate(body[start:], wheel[start:])
+    _check_verdicts(states, health, truth)
+
+
+def test_heavy_front_on_its_bumpstop_gets_no_verdict_never_a_false_one() -> None:
+    truth = (1.0, 0.9, 0.7, 1.0)
+    states, _ = _estimate(*_sim("C", 60.0, 150.0, truth, load=(700.0, 700.0, 480.0, 480.0)))
+    for c in (0, 1):  # 700 kg front rests on its soft bumpstop
+        assert not (states[:, c] == WORN).any()
+        assert states[-1, c] in (NO_VERDICT_LOAD, ROAD_TOO_ROUGH, OK)
+    assert states[-1, 2] == WORN  # the light rear axle is still judged
+    assert not (states[:, 3] == WORN).any()
+
+
+def test_ecu_core_confirms_service_damper_dtc_only_for_the_worn_corner() -> None:
+    truth = (0.7, 1.0, 0.9, 0.7)
+    body, wheel = _sim("C", 60.0, 150.0, truth)
+    core = EcuCore(CAL)
+    out = None
+    for n, (b, w) in enumerate(zip(body.tolist(), wheel.tolist(), strict=True)):
+        out = core.step(CoreInput(n, tuple(b), tuple(w), (True,) * 4, 60 * 128))  # type: ignore[arg-type]
+    assert out is not None
+    damper = [out.dtc_status[i] for i in range(4)]  # DAMPER kind = table index 0..3
+    assert damper[0] & CDTC and damper[3] & CDTC and out.amber_lamp
+    assert not damper[1] & (TF | CDTC) and not damper[2] & (TF | CDTC)
+    assert len(out.dtc_status) == len(DTC_CODES)
+
+
+# --------------------------------------------------------------------------- slow grid
+_HEALTHS = (1.0, 0.9, 0.75, 0.7)
+
+
+def _grid(n: int) -> list[tuple[str, float, tuple[float, ...], float, float, int]]:
+    rng = np.random.default_rng(0)
+    out = []
+    for k in range(n):
+        out.append(("BCD"[k % 3], float((40, 70, 100)[(k // 3) % 3]),
+                    tuple(float(x) for x in rng.choice(_HEALTHS, 4)),
+                    float(rng.choice([500, 540, 566, 600, 640])),
+                    float(rng.choice([0, 50, 100, 150])), k + 10))
+    return out
+
+
+@pytest.mark.slow
+def test_campaign_grid_targets() -> None:
+    """Issue targets on 16 random runs of 200 s: no false WORN, p95 error <= 0.05."""
+    false_worn, errors = [], []
+    for road, kph, truth, load, fric, seed in _grid(16):
+        states, health = _estimate(*_sim(road, kph, 200.0, truth, seed=seed,
+                                         load=(load, load, 480.0, 480.0), friction_n=fric))
+        for c, h in enumerate(truth):
+            if h >= 0.9 and (states[:, c] == WORN).any():
+                false_worn.append((road, kph, load, fric, c, h))
+            if states[-1, c] in (OK, WORN):
+                errors.append(abs(health[-1, c] - h))
+    assert not false_worn
+    assert np.percentile(errors, 95) <= 0.05

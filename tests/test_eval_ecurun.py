@@ -1,0 +1,63 @@
+"""The evaluation feeds the ECU what the live node would: compare with real frames through
+the replay engine's copy of the live node, and check runs repeat whatever the job count."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from plant.scenario import Scenario
+from plant.sim import run
+from tools.evaluation import campaign
+from tools.evaluation.ecurun import run_ecu, run_ecu_frames
+
+
+def test_direct_feed_equals_frames_through_the_live_node() -> None:
+    # A varying speed (so the speed hand-over matters) and worn corners (so DTCs move).
+    result = run(Scenario(road_class="C", speed_profile="ramp:30:90:20", duration_s=30.0,
+                          sensor="mems", health=(0.6, 1.0, 1.0, 0.7), seed=3))
+    direct = run_ecu(result)
+    framed = run_ecu_frames(result)
+    assert direct.tick.shape == (300,)
+    for name in ("tick", "state", "health_q15", "confidence_halfpct", "damper_dtc_status"):
+        assert np.array_equal(getattr(direct, name), getattr(framed, name)), name
+    assert (direct.state[-1] > 0).all()  # the estimator got past INIT: the test saw data
+
+
+def test_perturbation_clips_offsets_and_is_seeded() -> None:
+    raw = np.array([0, 2048, 20000, -20000, 32767], dtype=np.int16)
+    rng = np.random.default_rng(1)
+    out = campaign.perturb_counts(raw, 0.0, 10.0, 8.0, rng)
+    assert out.tolist() == [10, 2058, 16384, -16384, 16384]
+    a = campaign.perturb_counts(raw, 3.0, 0.0, 16.0, np.random.default_rng(5))
+    b = campaign.perturb_counts(raw, 3.0, 0.0, 16.0, np.random.default_rng(5))
+    assert np.array_equal(a, b) and not np.array_equal(a, raw)
+    assert campaign.perturb_counts(np.array([32767, -32768], dtype=np.int16), 0.0, 50.0, 16.0,
+                                   rng).tolist() == [32767, -32718]
+
+
+def test_campaign_repeats_bit_for_bit_across_job_counts() -> None:
+    specs = [replace(s, duration_s=15.0, start_offset_s=min(s.start_offset_s, 5.0))
+             for s in campaign.suite_runs("quick")[:2]]
+    one = campaign.run_campaign(specs, "quick", jobs=1, progress=False)
+    two = campaign.run_campaign(specs, "quick", jobs=2, progress=False)
+    strip = [{k: v for k, v in r.items() if k != "wall_s"} for r in one]
+    assert strip == [{k: v for k, v in r.items() if k != "wall_s"} for r in two]
+    assert [r["run_id"] for r in one] == [s.run_id for s in specs]
+
+
+def test_suites_are_deterministic_and_cover_the_grid() -> None:
+    full = campaign.suite_runs("full")
+    assert full == campaign.suite_runs("full")
+    assert {s.road_class for s in full} >= set("ABCDE")
+    assert {s.tag for s in full} >= {"stop-and-go", "potholes", "motorway", "heavy-rough"}
+    assert {s.model for s in full} == {"full", "quarter"}
+    levels = {h for s in full for h in s.health}
+    assert levels == set(campaign.HEALTH_LEVELS)
+    assert any(s.start_offset_s > 0 for s in full)
+    assert any(s.speed_profile.startswith("ramp") for s in full)
+    assert any(s.range_g < 16 for s in full)
+    assert len({s.seed for s in full}) == len(full)
+    for s in full[:5] + full[-8:]:
+        s.scenario()  # every spec builds a valid plant scenario

@@ -1,0 +1,42 @@
+"""The quick evaluation suite through the CLI, with regression thresholds.
+
+The thresholds are what the ECU achieved when they were set (quick suite, 2026-12-12:
+0 false DTCs, 3 of 14 worn dampers on classes A-D detected, median 1.1 km, valid-estimate
+error p50 0.044 / p95 0.161, 19 of 56 dampers with a final estimate), loosened by a margin;
+tighten them as the estimator improves. About 100 s on 2 cores.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from tools.cli import main
+
+
+@pytest.mark.timeout(400)
+def test_quick_suite_meets_regression_thresholds(tmp_path: Path) -> None:
+    out = tmp_path / "quick"
+    assert main(["eval", "--suite", "quick", "--jobs", "2", "--out", str(out),
+                 "--no-progress"]) == 0
+    rep = json.loads((out / "report.json").read_text())
+    assert (out / "report.md").is_file() and (out / "detection.png").is_file()
+    assert rep["meta"]["runs"] == 14 and rep["meta"]["corners"] == 56
+    # Hard requirement: never a false service-damper DTC on h >= 0.9.
+    assert rep["false_alarms"]["false_dtcs"] == 0, rep["false_alarms"]["runs"]
+    det = rep["detection_target"]
+    assert det["corners"] == 14
+    assert det["detected"] >= 2  # was 3
+    assert det["distance_p50_km"] <= 3.0  # was 1.1
+    err = rep["error_all"]
+    assert err["with_estimate"] >= 15  # was 19
+    assert err["samples_p50"] <= 0.07  # was 0.044
+    assert err["samples_p95"] <= 0.20  # was 0.161
+    # Shockbench beats every thesis indicator's best threshold on false alarms.
+    ecu = rep["shockbench_side_by_side"]
+    worst_thesis = min(v["false_alarm"] for v in rep["thesis_indicators"].values())
+    assert ecu["false_alarm"] < worst_thesis
+    # Every worst run comes with a command that reproduces it.
+    assert all("shockbench simulate" in w["command"] for w in rep["worst_runs"])
