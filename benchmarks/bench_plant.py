@@ -2,6 +2,10 @@
 corner-seconds per second for a batch of vehicles on all cores.
 
     python benchmarks/bench_plant.py [--duration-s 60] [--vehicles 64] [--batch-duration-s 10]
+                                     [--mode processes|threads|both]
+
+The batch figure is wall time; the machine is shared, so it also prints the CPU seconds the
+batch used (all workers; os.times) to tell a slow kernel from a busy machine.
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--workers", type=int, default=None)
     p.add_argument("--sensor", default="mems")
     p.add_argument("--dt-s", type=float, default=0.0005)
+    p.add_argument("--mode", choices=("processes", "threads", "both"), default="both")
     a = p.parse_args(argv)
 
     t0 = time.perf_counter()
@@ -44,14 +49,24 @@ def main(argv: list[str] | None = None) -> int:
                           health=(1.0, 0.8, 0.6, 1.0), dt_s=a.dt_s)
                  for i in range(a.vehicles)]
     workers = a.workers or os.cpu_count() or 1
-    t0 = time.perf_counter()
-    results = run_batch(scenarios, workers=workers)
-    wall = time.perf_counter() - t0
     corner_s = sum(4 * s.duration_s for s in scenarios)
-    assert len(results) == len(scenarios)
-    print(f"batch of {a.vehicles} full vehicles x {a.batch_duration_s:g} s on {workers} "
-          f"workers: {wall:.2f} s wall, {corner_s / wall:8.1f} corner-s/s")
+    for mode in (("processes", "threads") if a.mode == "both" else (a.mode,)):
+        c0 = _cpu_s()
+        t0 = time.perf_counter()
+        results = run_batch(scenarios, workers=workers, mode=mode)
+        wall = time.perf_counter() - t0
+        cpu = _cpu_s() - c0
+        assert len(results) == len(scenarios)
+        print(f"batch of {a.vehicles} full vehicles x {a.batch_duration_s:g} s on {workers} "
+              f"{mode}: {wall:.2f} s wall, {corner_s / wall:8.1f} corner-s/s "
+              f"(CPU {cpu:.2f} s: {corner_s / cpu:7.1f} corner-s per CPU-s)")
     return 0
+
+
+def _cpu_s() -> float:
+    """CPU seconds of this process, its threads and its finished children."""
+    t = os.times()
+    return t.user + t.system + t.children_user + t.children_system
 
 
 if __name__ == "__main__":

@@ -6,7 +6,7 @@ so a raw value is the Q-format value the ECU works with.
 
 from __future__ import annotations
 
-from functools import cache
+from functools import cache, lru_cache
 from typing import NamedTuple
 
 import can
@@ -65,16 +65,32 @@ def encode_payload(name: str, signals: dict[str, int], counter: int) -> bytes:
     return e2e.protect(name, data, counter)
 
 
-def encode(name: str, signals: dict[str, int], counter: int, timestamp: float = 0.0) -> can.Message:
-    """A python-can message of `name`, E2E-protected with alive counter `counter`."""
+def encode(name: str, signals: dict[str, int], counter: int, timestamp: float = 0.0,
+           memo: bool = False) -> can.Message:
+    """A python-can message of `name`, E2E-protected with alive counter `counter`.
+
+    memo=True remembers the cantools encoding of recent signal sets (the counter and CRC
+    are applied afterwards, so the bytes are the same): for streams that repeat their
+    values, such as the ECU's DTC reports; pointless where every frame differs.
+    """
     msg = message(name)
+    if memo:
+        data = e2e.protect(name, _encode_memo(name, tuple(signals.items())), counter)
+    else:
+        data = encode_payload(name, signals, counter)
     return can.Message(
         timestamp=timestamp,
         arbitration_id=msg.frame_id,
         is_extended_id=msg.is_extended_frame,
         is_rx=False,  # encoded here = transmitted by this node
-        data=encode_payload(name, signals, counter),
+        data=data,
     )
+
+
+@lru_cache(maxsize=1024)
+def _encode_memo(name: str, signals: tuple[tuple[str, int], ...]) -> bytes:
+    """cantools' strict encoding with CRC and COUNTER 0 (an EncodeError is not cached)."""
+    return message(name).encode({"CRC": 0, **dict(signals), "COUNTER": 0}, scaling=False)
 
 
 def check_shape(frame: can.Message) -> DbcMessage:
@@ -92,12 +108,25 @@ def check_shape(frame: can.Message) -> DbcMessage:
 
 def decode(frame: can.Message, check_crc: bool = True) -> Decoded:
     """Raw signal values of `frame`; FrameError subclasses on bad id, length or CRC."""
-    msg = check_shape(frame)
-    if check_crc and not e2e.crc_ok(msg.name, frame.data):
+    if frame.is_error_frame or frame.is_remote_frame:
+        check_shape(frame)  # raises
+    msg = message_by_id(frame.arbitration_id)
+    data = frame.data
+    if frame.dlc != msg.length or len(data) != msg.length:
+        check_shape(frame)  # raises
+    if check_crc and not e2e.crc_ok(msg.name, data):
         raise E2ECrcError(
             f"{msg.name} (0x{msg.frame_id:03X}): E2E CRC mismatch "
             f"(got 0x{frame.data[0]:02X}, expected 0x{e2e.crc_of(msg.name, frame.data):02X})"
         )
-    signals = msg.decode(bytes(frame.data), decode_choices=False, scaling=False)
+    signals = msg.decode_simple(bytes(data), decode_choices=False, scaling=False)
     assert isinstance(signals, dict)
-    return Decoded(msg.name, {k: int(v) for k, v in signals.items()})  # type: ignore[arg-type]
+    if not _all_integer(msg):
+        signals = {k: int(v) for k, v in signals.items()}  # type: ignore[arg-type]
+    return Decoded(msg.name, signals)  # type: ignore[arg-type]
+
+
+@cache
+def _all_integer(msg: DbcMessage) -> bool:
+    """True if cantools' raw decode of `msg` gives ints only (no float signals)."""
+    return not any(s.is_float for s in msg.signals)

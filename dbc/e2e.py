@@ -1,4 +1,4 @@
-"""AUTOSAR E2E profile 2 for the Shockbench frames (CRC-8H2F via cantools).
+"""AUTOSAR E2E profile 2 for the Shockbench frames (table-driven CRC-8H2F).
 
 Layout (every frame in dbc/shockbench.dbc): byte 0 is the CRC, the low nibble of byte 1 is
 the alive counter (0..15, +1 per frame). The CRC covers bytes 1..n-1 followed by the data ID;
@@ -6,6 +6,11 @@ the data ID for counter k is ``(E2E_DataID + k) mod 256`` (the DBC's data-ID lis
 
 `protect` is the sender side; `E2EReceiver` is the per-stream receiver state, modelled on
 AUTOSAR E2E_P02Check and reporting the mapped statuses of E2E_P02MapStatusToSM.
+
+The CRC is CRC-8H2F (AUTOSAR SWS CRC Library: polynomial 0x2F, init 0xFF, xor-out 0xFF,
+not reflected), byte-wise through a 256-entry table: the same value as cantools'
+`compute_profile2_crc` (tests/test_e2e.py compares them on random payloads), at a fraction of
+its cost (crccheck processes bit by bit in Python, ~10 us a frame).
 """
 
 from __future__ import annotations
@@ -13,11 +18,41 @@ from __future__ import annotations
 import enum
 from functools import cache
 
-from cantools.autosar.end_to_end import compute_profile2_crc
-
 from dbc import load_database
 
 COUNTER_MODULO = 16
+CRC8H2F_POLY = 0x2F
+
+
+def _crc8h2f_table() -> tuple[int, ...]:
+    table = []
+    for byte in range(256):
+        crc = byte
+        for _ in range(8):
+            crc = ((crc << 1) ^ CRC8H2F_POLY) & 0xFF if crc & 0x80 else (crc << 1) & 0xFF
+        table.append(crc)
+    return tuple(table)
+
+
+CRC8H2F_TABLE = _crc8h2f_table()
+
+
+def crc8h2f(data: bytes | bytearray, start: int = 0) -> int:
+    """CRC-8H2F (AUTOSAR) of data[start:]."""
+    table = CRC8H2F_TABLE
+    crc = 0xFF
+    for k in range(start, len(data)):
+        crc = table[crc ^ data[k]]
+    return crc ^ 0xFF
+
+
+def profile2_crc(payload: bytes | bytearray, data_id_byte: int) -> int:
+    """Profile 2 CRC: CRC-8H2F over payload[1:] followed by the data ID byte."""
+    table = CRC8H2F_TABLE
+    crc = 0xFF
+    for k in range(1, len(payload)):
+        crc = table[crc ^ payload[k]]
+    return table[crc ^ data_id_byte] ^ 0xFF
 
 
 class E2EStatus(enum.Enum):
@@ -44,6 +79,13 @@ def data_id_base(message_name: str) -> int:
     return int(attributes["E2E_DataID"].value)
 
 
+@cache
+def data_ids(message_name: str) -> tuple[int, ...]:
+    """The 16 data IDs of `message_name`, indexed by alive counter."""
+    base = data_id_base(message_name)
+    return tuple((base + k) % 256 for k in range(COUNTER_MODULO))
+
+
 def data_id(message_name: str, counter: int) -> int:
     """Data ID used with alive counter `counter` (0..15)."""
     if not 0 <= counter < COUNTER_MODULO:
@@ -60,9 +102,7 @@ def crc_of(message_name: str, payload: bytes | bytearray) -> int:
     """CRC-8H2F of bytes 1..n-1 and the data ID selected by the payload's own counter."""
     if len(payload) < 2:
         raise ValueError(f"{message_name}: E2E profile 2 needs at least 2 bytes")
-    crc = compute_profile2_crc(bytes(payload), data_id(message_name, counter_of(payload)))
-    assert crc is not None
-    return crc
+    return profile2_crc(payload, data_ids(message_name)[payload[1] & 0x0F])
 
 
 def protect(message_name: str, payload: bytes | bytearray, counter: int) -> bytes:
@@ -79,7 +119,8 @@ def protect(message_name: str, payload: bytes | bytearray, counter: int) -> byte
 
 def crc_ok(message_name: str, payload: bytes | bytearray) -> bool:
     """True if byte 0 holds the right CRC for the rest of the payload."""
-    return len(payload) >= 2 and payload[0] == crc_of(message_name, payload)
+    return len(payload) >= 2 and payload[0] == profile2_crc(
+        payload, data_ids(message_name)[payload[1] & 0x0F])
 
 
 class E2ESender:
@@ -108,25 +149,38 @@ class E2EReceiver:
     def __init__(self, message_name: str, max_delta_counter: int = 1) -> None:
         if not 1 <= max_delta_counter < COUNTER_MODULO:
             raise ValueError(f"max_delta_counter {max_delta_counter} out of range 1..15")
-        data_id_base(message_name)
+        self._data_ids = data_ids(message_name)  # validates the message
         self.message_name = message_name
         self.max_delta_counter = max_delta_counter
         self.last_valid_counter: int | None = None
         self.lost_frames = 0
-        self.counts: dict[E2EStatus, int] = {status: 0 for status in E2EStatus}
+        self._ok = 0  # OK counted apart: hashing an Enum member runs Python code
+        self._not_ok: dict[E2EStatus, int] = {status: 0 for status in E2EStatus}
+
+    @property
+    def counts(self) -> dict[E2EStatus, int]:
+        """Checks so far per status (a snapshot)."""
+        out = dict(self._not_ok)
+        out[E2EStatus.OK] += self._ok
+        return out
 
     def check(self, payload: bytes | bytearray | None) -> E2EStatus:
         """Check the next received payload (None: nothing arrived this cycle)."""
         status = self._check(payload)
-        self.counts[status] += 1
+        if status is E2EStatus.OK:
+            self._ok += 1
+        else:
+            self._not_ok[status] += 1
         return status
 
     def _check(self, payload: bytes | bytearray | None) -> E2EStatus:
         if payload is None:
             return E2EStatus.NONEWDATA
-        if not crc_ok(self.message_name, payload):
+        if len(payload) < 2:
             return E2EStatus.ERROR
-        counter = counter_of(payload)
+        counter = payload[1] & 0x0F
+        if payload[0] != profile2_crc(payload, self._data_ids[counter]):
+            return E2EStatus.ERROR
         last = self.last_valid_counter
         self.last_valid_counter = counter
         if last is None:

@@ -67,6 +67,8 @@ def _checked(msg: can.Message, receivers: Receivers | None) -> codec.Decoded:
     decoded = codec.decode(msg, check_crc=rx is None)
     if rx is not None:
         status = rx.check(msg.data)
+        if status is E2EStatus.OK:
+            return decoded
         if status is E2EStatus.ERROR:
             raise E2ECrcError(f"{decoded.name} (0x{msg.arbitration_id:03X}): E2E CRC mismatch")
         if status is E2EStatus.REPEATED:
@@ -86,10 +88,12 @@ def _expect(msg: can.Message, ids: object, what: str) -> None:
 
 def decode_accel(msg: can.Message, receivers: Receivers | None = None) -> AccelSample:
     """An ACCEL_<C> frame as raw counts (Q4.11 g)."""
-    _expect(msg, ACCEL_IDS, "an ACCEL_<C> frame")
+    corner = ACCEL_IDS.get(msg.arbitration_id)
+    if corner is None:
+        raise UnknownFrameError(f"frame id 0x{msg.arbitration_id:03X} is not an ACCEL_<C> frame")
     s = _checked(msg, receivers).signals
-    return AccelSample(ACCEL_IDS[msg.arbitration_id], s["SAMPLE_TICK"], s["BODY_ACCEL"],
-                       s["WHEEL_ACCEL"], s["SENSOR_STATUS"])
+    return AccelSample(corner, s["SAMPLE_TICK"], s["BODY_ACCEL"], s["WHEEL_ACCEL"],
+                       s["SENSOR_STATUS"])
 
 
 def decode_speed(msg: can.Message, receivers: Receivers | None = None) -> int:
@@ -130,7 +134,7 @@ def encode_damper_status(
         "SATURATION_COUNT": _field(status.saturation_count, 8),  # type: ignore[attr-defined]
         "VREL_RMS": _field(status.vrel_rms_q6_mmps, 16),  # type: ignore[attr-defined]
     }
-    return codec.encode(name, signals, senders.next_counter(name), timestamp)
+    return codec.encode(name, signals, senders.next_counter(name), timestamp, memo=True)
 
 
 def encode_dtc_report(
@@ -144,7 +148,8 @@ def encode_dtc_report(
         "DTC_STATUS": _field(status, 8),
         "DTC_TOTAL": _field(total, 8),
     }
-    return codec.encode("DTC_REPORT", signals, senders.next_counter("DTC_REPORT"), timestamp)
+    return codec.encode("DTC_REPORT", signals, senders.next_counter("DTC_REPORT"), timestamp,
+                        memo=True)
 
 
 def _field(value: int, bits: int) -> int:

@@ -89,8 +89,10 @@ class TickAligner:
             out += self.flush()
             self.resyncs += 1
             self.next_tick = tick
-        slots = self.pending.setdefault(tick, [None] * N_CORNERS)
-        if slots[corner] is not None:
+        slots = self.pending.get(tick)
+        if slots is None:
+            slots = self.pending[tick] = [None] * N_CORNERS
+        elif slots[corner] is not None:
             self.duplicate_frames += 1
             return out
         slots[corner] = (body_q4_11, wheel_q4_11)
@@ -102,27 +104,38 @@ class TickAligner:
         """Release every pending tick (end of data)."""
         return self._release(final=True)
 
-    def _complete(self, slots: list[tuple[int, int] | None]) -> bool:
-        return all(slot is not None for slot in slots)
-
     def _release(self, final: bool) -> list[AlignedTick]:
         out: list[AlignedTick] = []
-        if self.next_tick is None or self.newest is None:
+        nxt, newest = self.next_tick, self.newest
+        if nxt is None or newest is None:
             return out
-        while self.next_tick <= self.newest:
-            slots = self.pending.get(self.next_tick)
-            ready = final or self.newest - self.next_tick >= self.window_ticks or (
-                slots is not None and self._complete(slots))
-            if not ready:
+        pending, window = self.pending, self.window_ticks
+        while nxt <= newest:
+            slots = pending.get(nxt)
+            # complete: no slot is None (identity test first, so tuples never compare)
+            if not (final or newest - nxt >= window or (slots is not None
+                                                        and None not in slots)):
                 break
-            self.pending.pop(self.next_tick, None)
-            out.append(_tick(self.next_tick, slots))
-            self.next_tick += 1
+            if slots is not None:
+                del pending[nxt]
+            out.append(_tick(nxt, slots))
+            nxt += 1
+        self.next_tick = nxt
         return out
 
 
+_NO_SAMPLES = (0,) * N_CORNERS
+_ALL_OK = (True,) * N_CORNERS
+
+
 def _tick(tick: int, slots: list[tuple[int, int] | None] | None) -> AlignedTick:
-    slots = slots or [None] * N_CORNERS
+    if slots is None:
+        return AlignedTick(tick, _NO_SAMPLES, _NO_SAMPLES,  # type: ignore[arg-type]
+                           (False,) * N_CORNERS)  # type: ignore[arg-type]
+    if None not in slots:  # the common case: all four corners delivered
+        a, b, c, d = slots
+        return AlignedTick(tick, (a[0], b[0], c[0], d[0]),  # type: ignore[index]
+                           (a[1], b[1], c[1], d[1]), _ALL_OK)  # type: ignore[index]
     body = tuple(s[0] if s else 0 for s in slots)
     wheel = tuple(s[1] if s else 0 for s in slots)
     ok = tuple(s is not None for s in slots)

@@ -24,7 +24,7 @@ def pack(p: BumpstopParams) -> np.ndarray:
                      p.rebound_n_per_m, p.rebound_damping_ns_per_m])
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _smoothstep(s: float) -> float:
     if s <= 0.0:
         return 0.0
@@ -33,7 +33,7 @@ def _smoothstep(s: float) -> float:
     return s * s * (3.0 - 2.0 * s)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _stop(pen: float, rate: float, k: float, c: float, trans: float) -> float:
     """One-sided stop: force >= 0 for penetration pen (m) and penetration rate (m/s)."""
     if pen <= 0.0:
@@ -43,7 +43,7 @@ def _stop(pen: float, rate: float, k: float, c: float, trans: float) -> float:
     return f if f > 0.0 else 0.0
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def bumpstop_force(x: float, xdot: float, p: np.ndarray, row: int, o: int):
     """(force, elastic part) in N at compression x and rate xdot; > 0 pushes body up.
 

@@ -51,7 +51,7 @@ def pack(corner: CornerParams, ms_actual_kg: float, topmount: TopMountParams | N
     return p
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def corner_forces(p, vel, force, i, zs, vs, zu, vu, zn, zr, vr, u_guess):
     """Forces of corner i (row i of p, vel, force).
 

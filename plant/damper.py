@@ -54,7 +54,7 @@ def check_health(health: float) -> float:
     return health
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def segment_from(v: float, vel: np.ndarray, row: int, i: int) -> int:
     """Index i of the segment [vel[row, i], vel[row, i+1]] holding v, searched from i.
 
@@ -72,7 +72,7 @@ def segment_from(v: float, vel: np.ndarray, row: int, i: int) -> int:
     return i
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def damper_force_slope(v: float, vel: np.ndarray, force: np.ndarray, row: int, i0: int):
     """(force N, slope Ns/m, segment) of curve `row` at velocity v, searching from i0."""
     i = segment_from(v, vel, row, i0)
@@ -80,7 +80,7 @@ def damper_force_slope(v: float, vel: np.ndarray, force: np.ndarray, row: int, i
     return force[row, i] + slope * (v - vel[row, i]), slope, i
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def friction_force_slope(v: float, force_n: float, smoothing_mps: float):
     """(friction force, its derivative in v): F_f * v / sqrt(v^2 + v0^2).
 

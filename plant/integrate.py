@@ -18,7 +18,7 @@ MODEL_QUARTER = 0
 MODEL_FULL = 1
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _rhs(model, y, params, vel, force, geom, zr, vr, jj, dydt, aux, u_guess):
     # The road input is row jj of zr, vr (indexed, not sliced: views cost refcounts).
     if model == MODEL_FULL:
@@ -27,7 +27,7 @@ def _rhs(model, y, params, vel, force, geom, zr, vr, jj, dydt, aux, u_guess):
         model_quarter.rhs(y, params, vel, force, zr, vr, jj, dydt, aux, u_guess)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def rk4_chunk(model, y, params, vel, force, geom, zr_half, vr_half, dt, decim,
               acc_out, truth_out):
     """Advance y in place by n = acc_out.shape[0] steps of dt.

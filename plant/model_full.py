@@ -22,7 +22,7 @@ G_MASS, G_IYY, G_IXX, G_X0, G_Y0, G_ARB_F, G_ARB_R = 0, 1, 2, 3, 7, 11, 12
 N_GEOM = 13
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def rhs(y, params, vel, force, geom, zr, vr, jj, dydt, aux, u_guess):
     """dy/dt of the full vehicle; fills aux[i, :] for each corner."""
     z = y[0]

@@ -13,7 +13,7 @@ from plant.params import GRAVITY_MPS2
 N_STATE_PER_CORNER = 6
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def rhs(y, params, vel, force, zr, vr, jj, dydt, aux, u_guess):
     """dy/dt for all corners; fills aux[i, :] with the corner's outputs.
 

@@ -145,6 +145,15 @@ def _butter_lowpass_sos(order: int, cutoff_hz: float, rate_hz: int) -> np.ndarra
     return scipy.signal.butter(order, cutoff_hz, btype="low", fs=rate_hz, output="sos")
 
 
+@functools.lru_cache(maxsize=16)
+def _lowpass_unit_zi(order: int, cutoff_hz: float, rate_hz: int) -> np.ndarray:
+    """sosfilt_zi of the design (steady state for a unit input), shared and read-only:
+    solving for it costs about 1 ms, more than filtering a 10 s chunk."""
+    zi = scipy.signal.sosfilt_zi(_butter_lowpass_sos(order, cutoff_hz, rate_hz))
+    zi.flags.writeable = False
+    return zi
+
+
 class Accelerometer:
     """One stateful sensor. Successive `read` calls continue the same stream seamlessly:
     chunked input gives exactly the output of one call on the concatenated input."""
@@ -224,7 +233,10 @@ class Accelerometer:
 
         if self._sos is not None:
             if self._zi is None:
-                self._zi = scipy.signal.sosfilt_zi(self._sos) * first_steady
+                spec = self.spec
+                assert spec.antialias_cutoff_hz is not None
+                self._zi = _lowpass_unit_zi(spec.antialias_order, spec.antialias_cutoff_hz,
+                                            self._internal_rate_hz) * first_steady
             sensed, self._zi = scipy.signal.sosfilt(self._sos, sensed, zi=self._zi)
         first = (-self._n_internal) % self._decimation
         self._n_internal += sensed.size

@@ -84,7 +84,7 @@ def vehicle_geometry(sc: Scenario) -> dict[str, Any]:
             "x_m": x.tolist(), "y_m": y.tolist()}
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def road_input(z, slope, dx, dist, offset, v, zr, vr, col):
     """zr[:, col], vr[:, col] = elevation and slope * v at x = dist + offset (uniform grid)."""
     n_last = z.shape[0] - 1

@@ -22,7 +22,7 @@ NEWTON_TOL_MPS = 1e-10
 NEWTON_LAST_STEP_MPS = 1e-6
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def solve_piecewise(rhs: float, c: float, vel, force, row: int, i0: int) -> float:
     """u with damper_force(u) + c*u = rhs (exact: the left side is piecewise linear)."""
     n = vel.shape[1]
@@ -36,14 +36,14 @@ def solve_piecewise(rhs: float, c: float, vel, force, row: int, i0: int) -> floa
     return vel[row, i] + (rhs - force[row, i] - c * vel[row, i]) / slope
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _g(u, rhs, c, vel, force, row, fn, v0, i0):
     f, slope, i = damper_force_slope(u, vel, force, row, i0)
     ff, fslope = friction_force_slope(u, fn, v0)
     return f + ff + c * u - rhs, slope + fslope + c, i
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _solve_bracketed(rhs, c, vel, force, row, fn, v0, i):
     """Newton-bisection between the frictionless solutions for rhs -+ friction_n (the
     friction force is bounded by +-friction_n). Rarely needed, so not inlined."""
@@ -66,7 +66,7 @@ def _solve_bracketed(rhs, c, vel, force, row, fn, v0, i):
     return u
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def solve_damper_velocity(k_zrel: float, v_rel: float, c: float, vel, force, row: int,
                           friction_n: float, smoothing_mps: float, u_guess: float) -> float:
     """Damper velocity u (m/s) of curve `row` from the series force balance.

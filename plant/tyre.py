@@ -5,7 +5,7 @@ from __future__ import annotations
 from numba import njit
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def tyre_force(preload_n: float, deflection_m: float, rate_mps: float,
                kt_n_per_m: float, ct_ns_per_m: float) -> float:
     """Upward force on the wheel: max(0, preload + kt*deflection + ct*rate)."""

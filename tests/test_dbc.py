@@ -134,3 +134,25 @@ def test_cli_dbc_stats(capsys) -> None:
     assert "worst-case bus load" in capsys.readouterr().out
     assert main(["dbc", "--stats", "--max-load-pct", "10"]) == 1
     assert main(["dbc", "--stats", "--dtc-total", "300"]) == 2
+
+
+def test_memo_encoding_gives_the_same_frames_and_still_rejects_bad_values() -> None:
+    import random
+
+    from cantools.database.errors import EncodeError
+
+    rng = random.Random(5)
+    for _ in range(300):
+        signals = {"STATE": rng.randrange(8), "HEALTH": rng.choice([0, 32768, 65535]),
+                   "CONFIDENCE": rng.randrange(201), "SATURATION_COUNT": rng.randrange(3),
+                   "VREL_RMS": rng.randrange(4)}
+        counter = rng.randrange(16)
+        plain = codec.encode("DAMPER_STATUS_RL", signals, counter)
+        memo = codec.encode("DAMPER_STATUS_RL", signals, counter, memo=True)
+        assert bytes(memo.data) == bytes(plain.data)
+        assert memo.arbitration_id == plain.arbitration_id
+    bad = {"STATE": 0, "HEALTH": 1 << 16, "CONFIDENCE": 0, "SATURATION_COUNT": 0,
+           "VREL_RMS": 0}
+    for memo_flag in (False, True, True):  # a failed encoding is not remembered
+        with pytest.raises(EncodeError):
+            codec.encode("DAMPER_STATUS_RL", bad, 0, memo=memo_flag)

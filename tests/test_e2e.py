@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import random
+
 import pytest
+from cantools.autosar.end_to_end import compute_profile2_crc
 
 from dbc import codec, e2e
 from dbc.e2e import E2EReceiver, E2ESender, E2EStatus
@@ -26,6 +29,17 @@ def crc8h2f_bitwise(data: bytes) -> int:
 )
 def test_reference_crc_matches_autosar_table(hex_data: str, crc: int) -> None:
     assert crc8h2f_bitwise(bytes.fromhex(hex_data)) == crc
+    assert e2e.crc8h2f(bytes.fromhex(hex_data)) == crc  # the table-driven one in use
+
+
+def test_table_crc_equals_cantools_profile2_crc_on_random_payloads() -> None:
+    rng = random.Random(2)
+    for _ in range(2000):
+        payload = bytes(rng.randrange(256) for _ in range(rng.randrange(2, 9)))
+        data_id = rng.randrange(256)
+        assert e2e.profile2_crc(payload, data_id) == compute_profile2_crc(payload, data_id)
+        assert e2e.profile2_crc(bytearray(payload), data_id) == crc8h2f_bitwise(
+            payload[1:] + bytes([data_id]))
 
 
 def test_protect_matches_profile2_definition() -> None:

@@ -21,7 +21,8 @@ def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
         "eval", help="run the evaluation campaign and write the report",
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--suite", choices=("quick", "full"), default="quick",
-                   help="quick: 14 short runs (minutes); full: the whole grid (hours of CPU)")
+                   help="quick: 14 runs of 150-200 s (under 2 min on 2 cores); full: 128 runs of "
+                        "3-10 min (about 1 CPU-hour)")
     p.add_argument("--jobs", type=int, default=1, metavar="N",
                    help="worker processes (default 1)")
     p.add_argument("--out", type=Path, default=Path("eval-out"), metavar="DIR",
@@ -121,7 +122,9 @@ def run(args: argparse.Namespace) -> int:
     wall = time.perf_counter() - t0
     meta = {"suite": args.suite, "command": " ".join(argv),
             "date": datetime.datetime.now().astimezone().isoformat(timespec="seconds"),
-            "code": _code_version(), "jobs": args.jobs, "wall_s": round(wall, 1)}
+            "code": f"{_code_version()}; ECU sha256 " + ", ".join(
+                sorted({str(r.get("ecu_sha256", "not recorded")) for r in results})),
+            "jobs": args.jobs, "wall_s": round(wall, 1)}
     rep = report.build(results, meta)
     try:
         md = report.write(rep, results, args.out)

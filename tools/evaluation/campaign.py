@@ -276,7 +276,8 @@ def ecu_view(spec: RunSpec, result: Any) -> _View:
 
     k0 = int(round(spec.start_offset_s * 200))
     rng = np.random.default_rng([spec.seed, 0xE7A1])
-    body, wheel = {}, {}
+    body: dict[str, np.ndarray] = {}
+    wheel: dict[str, np.ndarray] = {}
     for c in result.corners:
         for src, dst in ((result.body_raw, body), (result.wheel_raw, wheel)):
             bias = float(rng.uniform(-spec.extra_bias_counts, spec.extra_bias_counts))
@@ -301,6 +302,7 @@ def run_one(spec: RunSpec, suite: str = "quick", run_ecu: RunEcu | None = None
 
     from plant.batch import run_batch
     from tools.evaluation import indicators, metrics
+    from tools.evaluation.ecurun import ecu_digest
     from tools.evaluation.ecurun import run_ecu as streaming_ecu
 
     t0 = time.perf_counter()
@@ -313,7 +315,8 @@ def run_one(spec: RunSpec, suite: str = "quick", run_ecu: RunEcu | None = None
     m = metrics.run_metrics(trace, view.speed_kph, spec.health)
     ind = indicators.run_indicators(view)
     return {"run_id": spec.run_id, "spec": spec.as_dict(),
-            "command": spec.reproduce_command(suite), "metrics": m, "indicators": ind,
+            "command": spec.reproduce_command(suite), "ecu_sha256": ecu_digest(),
+            "metrics": m, "indicators": ind,
             "wall_s": {"plant": round(t_sim, 3), "ecu": round(t_ecu, 3)}}
 
 

@@ -18,8 +18,11 @@ This is the streaming core; a bit-identical batch form can replace `run_ecu` lat
 
 from __future__ import annotations
 
+import functools
+import hashlib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -64,6 +67,20 @@ class EcuTrace:
         return self.health_q15 / HEALTH_ONE_Q15
 
 
+@functools.lru_cache(maxsize=1)
+def ecu_digest() -> str:
+    """sha256 (12 hex) of the ECU firmware (ecu/core/*.py) and its default calibration, as
+    this process loaded them."""
+    import ecu.core.pipeline as pipeline
+
+    root = Path(pipeline.__file__).resolve().parents[1]
+    h = hashlib.sha256()
+    for f in sorted((root / "core").glob("*.py")) + [root / "calibration" / "default.json"]:
+        h.update(f.name.encode())
+        h.update(f.read_bytes())
+    return h.hexdigest()[:12]
+
+
 def damper_dtc_indices() -> tuple[int, ...]:
     """Index of each corner's service-damper DTC in CoreOutput.dtc_codes."""
     from ecu.core.dtc import DTC_CODES, DtcKind, dtc_code
@@ -98,7 +115,7 @@ def run_ecu(result: Any, core: Any = None,
     speed_kph = np.asarray(result.speed_kph, dtype=float).tolist()
     n = len(speed_kph)
     dtc_idx = damper_dtc_indices()
-    ok = (True,) * N_CORNERS
+    ok = (True, True, True, True)
     b0, b1, b2, b3 = body
     w0, w1, w2, w3 = wheel
     rows_tick: list[int] = []

@@ -140,6 +140,14 @@ def corner_rows(results: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
     return rows
 
 
+SPEED_BINS = ("20-60", "60-100", "100-140", "stop-and-go")
+
+
+def group_order(g: str) -> tuple[int, str]:
+    """Speed bins in speed order, anything else alphabetically."""
+    return (SPEED_BINS.index(g), g) if g in SPEED_BINS else (-1, g)
+
+
 def _q(x: Sequence[float], q: float) -> float | None:
     return round(float(np.quantile(np.asarray(x, dtype=float), q)), 4) if len(x) else None
 
@@ -152,7 +160,7 @@ def error_by(rows: Sequence[dict[str, Any]], key: Callable[[dict[str, Any]], str
     for row in rows:
         groups.setdefault(key(row), []).append(row)
     out = {}
-    for g in sorted(groups):
+    for g in sorted(groups, key=group_order):
         rs = groups[g]
         final = [abs(r["final_error"]) for r in rs if r["final_error"] is not None]
         samples = [abs(s[3] - r["health_true"]) for r in rs for s in r["series"]
@@ -188,9 +196,11 @@ def detection_target(rows: Sequence[dict[str, Any]], classes: str = "ABCD",
     rs = [r for r in rows if r["health_true"] <= WORN_MAX + 1e-9 and r["road_class"] in classes]
     d = [r["detect_distance_km"] for r in rs if r["confirmed"]
          and r["detect_distance_km"] <= max_km]
+    km = [min(r["distance_km"], max_km) for r in rs]
     return {"corners": len(rs), "detected": len(d),
             "probability": round(len(d) / len(rs), 4) if rs else None,
-            "distance_p50_km": _q(d, 0.5), "classes": classes, "max_km": max_km}
+            "distance_p50_km": _q(d, 0.5), "classes": classes, "max_km": max_km,
+            "run_km_min": _q(km, 0.0), "run_km_p50": _q(km, 0.5)}
 
 
 def false_alarms(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
@@ -226,7 +236,7 @@ def no_verdict(rows: Sequence[dict[str, Any]]) -> dict[str, dict[str, Any]]:
         groups: dict[str, list[dict[str, Any]]] = {}
         for r in rows:
             groups.setdefault(str(r[key]), []).append(r)
-        for g in sorted(groups):
+        for g in sorted(groups, key=group_order):
             rs = groups[g]
             total = sum(sum(r["state_time_s"].values()) for r in rs) or 1.0
             nee = sum(r["state_time_s"].get("NOT_ENOUGH_EXCITATION", 0.0) for r in rs)

@@ -16,6 +16,27 @@ ECU_FORM_NOTE = ("ECU: the streaming `EcuCore` (ecu/core/pipeline.py), fed per t
                  "the live node feeds it, one run per worker process; the bit-identical batch "
                  "form of the ECU does not exist yet (`tools.evaluation.ecurun.run_ecu` is the "
                  "swap-in point).")
+METHOD = [
+    "## Method", "",
+    "- Runs (`tools/evaluation/campaign.py`): Monte Carlo draws, each from its own seed "
+    "(suite seed, run index), over road class A-E, speed 20-140 km/h (constant, ramps, "
+    "stop-and-go), sprung load 480-700 kg per axle, tyre stiffness +-15 %, spring tolerance "
+    "+-5 % per axle, strut friction 0-150 N, top-mount stiffness x0.7-1.5 (10 % rigid), "
+    "quarter-car (15 %) or full vehicle, MEMS sensors plus extra noise (0-6 counts rms), "
+    "offset (+-0-150 counts per sensor) and a 16 g or 8 g range, 30 % of logs starting "
+    "5-60 s into the drive, damper health per corner from 1.0 0.95 0.9 0.85 0.8 0.75 0.7 "
+    "0.6 0.5 (30 % of cars all healthy); then the nasty cases (stop-and-go, potholes every "
+    "250 m, a long smooth motorway at 130 km/h, 700 kg per corner on class D), each once "
+    "healthy and once with worn corners. `shockbench eval --suite S --list` prints them.",
+    "- Per damper: the error of the reported health where the state is OK or WORN (final, "
+    "and every 1 s), time and distance (from the start of the log) to a confirmed "
+    "service-damper DTC (ISO 14229 confirmedDTC bit), false DTCs (confirmed at true health "
+    ">= 0.9), seconds in each state. Verdict: 'service' if confirmed, else the state held "
+    "longest in the last 30 s.",
+    "- Each run's `shockbench simulate ... && shockbench replay` command uses the simulate "
+    "options that exist; where a varied field has none (tyre, spring and top-mount stiffness, "
+    "extra sensor errors, start offset, potholes) the command is marked approximate and the "
+    "exact `shockbench eval --suite S --only RUN` follows.", ""]
 TARGET_ERROR_P95 = 0.05
 TARGET_DETECT_P = 0.95
 TARGET_DETECT_KM = 10.0
@@ -131,7 +152,7 @@ def markdown(rep: dict[str, Any], figures: dict[str, str]) -> str:
          f"{m.get('jobs', 1)} processes", f"- {m['ecu_form']}",
          "- Ground truth (damper health, distance) comes from the plant; the ECU sees only "
          "the int16 accelerometer counts and the VEHICLE_SPEED raw value.", "",
-         "## Targets", ""]
+         *METHOD, "## Targets", ""]
     L += _table(["target", "value", "required", "met"],
                 [[k, v["value"], v["target"], v["pass"]] for k, v in rep["targets"].items()])
     e = rep["error_all"]
@@ -152,7 +173,9 @@ def markdown(rep: dict[str, Any], figures: dict[str, str]) -> str:
     L += ["## Detection (confirmed service-damper DTC)", "",
           f"h <= 0.75 on classes {d['classes']}: {d['detected']} of {d['corners']} detected "
           f"within {d['max_km']:g} km (p = {_f(d['probability'])}), median distance "
-          f"{_f(d['distance_p50_km'])} km.", ""]
+          f"{_f(d['distance_p50_km'])} km. These runs cover {_f(d['run_km_min'], 1)} km at "
+          f"least, {_f(d['run_km_p50'], 1)} km median (a run shorter than "
+          f"{d['max_km']:g} km counts as a miss if it ends undetected).", ""]
     L += _table(["true health", "dampers", "detected <= 10 km", "probability",
                  "distance p50 (km)", "distance p90 (km)"],
                 [[v["health"], v["corners"], v["detected"], v["probability"],
@@ -228,6 +251,9 @@ def write_figures(rep: dict[str, Any], results: Sequence[dict[str, Any]], out: P
         p95 = [rep[key][g]["samples_p95"] or 0.0 for g in groups]
         ax.bar(x - 0.2, p50, 0.4, label="median")
         ax.bar(x + 0.2, p95, 0.4, label="p95")
+        for xi, g in zip(x, groups, strict=True):
+            if rep[key][g]["samples_p95"] is None:
+                ax.text(xi, 0.002, "no valid\nestimate", ha="center", va="bottom", fontsize=7)
         ax.axhline(TARGET_ERROR_P95, color="k", ls="--", lw=1, label="target p95")
         ax.set_xticks(x, groups)
         ax.set_xlabel(title)
