@@ -7,6 +7,9 @@
   cantools (`Message.decode(data, scaling=False, decode_choices=False)`, what the ECU does).
 - read: `tools.replay.read_log` alone (python-can's reader plus bad-line bookkeeping).
 - replay: `tools.replay.replay_file`: the whole ECU (E2E checks, alignment, EcuCore, outputs).
+- split: the same replay with EcuCore.step timed (CPU time of this thread): the core's cost
+  per 200 Hz sample tick, and everything else per frame (reader, E2E, decode, alignment,
+  output encoding), which is what this repository can speed up outside the firmware core.
 - with `--mypyc-dir DIR`: ecu/core compiled by mypyc into DIR (built there on first use, the
   same source files), replayed again; the ECU's output frames must be bit-identical.
 
@@ -96,6 +99,43 @@ def replay(path: Path) -> tuple[int, str]:
     return r.stats.frames_read, f"{len(r.outputs)} frames sha256 {digest.hexdigest()[:16]}"
 
 
+class _TimedCore:
+    """Passes calls to the core, summing the thread CPU time spent in step()."""
+
+    def __init__(self, core: object) -> None:
+        self.core = core
+        self.step_s = 0.0
+
+    def step(self, inp: object) -> object:
+        t0 = time.thread_time()
+        out = self.core.step(inp)  # type: ignore[attr-defined]
+        self.step_s += time.thread_time() - t0
+        return out
+
+    def start_operation_cycle(self) -> None:
+        self.core.start_operation_cycle()  # type: ignore[attr-defined]
+
+    def dtc_snapshot(self) -> tuple[int, ...]:
+        return self.core.dtc_snapshot()  # type: ignore[attr-defined,no-any-return]
+
+
+def split(path: Path, repeat: int) -> tuple[float, float]:
+    """(core CPU us per tick, CPU us per frame outside the core), best of `repeat`."""
+    from tools.replay import replay_file
+    from tools.replay.engine import build_core
+
+    best = None
+    for _ in range(repeat):
+        core = _TimedCore(build_core())
+        t0 = time.thread_time()
+        r = replay_file(path, core=core)
+        total = time.thread_time() - t0
+        if best is None or total < best[0]:
+            best = (total, core.step_s, r.stats.frames_read, r.node["ticks"])
+    total, core_s, frames, ticks = best  # type: ignore[misc]
+    return core_s * 1e6 / ticks, (total - core_s) * 1e6 / frames
+
+
 def build_mypyc(out: Path) -> None:
     """Compile the ecu/core sources with mypyc into `out` (once)."""
     marker = out / "ecu" / "core" / "pipeline.py"
@@ -159,6 +199,10 @@ def main() -> None:
               f"ratio to floor {t_replay / t_floor:.2f}, "
               f"1 h of 4-corner driving in {FRAMES_PER_HOUR / fps:.0f} s")
         print(f"       outputs: {digest}")
+        core_us, rest_us = split(path, args.repeat)
+        print(f"split  (CPU time): EcuCore.step {core_us:.1f} us per tick "
+              f"({core_us / 4:.1f} us per ACCEL frame); outside the core {rest_us:.1f} us "
+              f"per frame (floor {t_floor * 1e6 / n_floor:.1f} us per frame, wall)")
         if args.mypyc_dir is not None:
             build_mypyc(args.mypyc_dir.resolve())
             t_c, digest_c = replay_compiled(path, args.mypyc_dir.resolve(), args.repeat)

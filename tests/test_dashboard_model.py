@@ -163,3 +163,18 @@ def test_model_rejects_bad_parameters() -> None:
         DashboardModel(bitrate_bps=0)
     with pytest.raises(ValueError, match="corner"):
         DashboardModel().feed(0.0, DamperStatus("XX", "OK", 1.0, 0.0, 0, 0.0))
+
+
+def test_time_scale_reports_rates_per_bus_second() -> None:
+    """At --speedup 10 a wall second carries 10 bus seconds: 1000 frames of 135 bits in one
+    wall second are 100 frames/s and 2.7 % of 500 kbit/s in bus time."""
+    from tools.dashboard.model import DamperStatus, DashboardModel
+
+    model = DashboardModel(time_scale=10.0)
+    for i in range(1000):
+        model.feed(i / 1000.0, DamperStatus("FL", "OK", 1.0, 90.0, 0, 10.0), 135)
+    stats = model.stats()
+    assert stats.frames_per_s == pytest.approx(100.0)
+    assert stats.bus_load_pct == pytest.approx(2.7)
+    summary = model.summary()
+    assert summary["bus_load_pct"] == pytest.approx(100.0 * 1000 * 135 / (500_000 * 9.99), rel=1e-3)

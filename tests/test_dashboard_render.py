@@ -21,6 +21,8 @@ def test_render_lamp_corners_and_dtcs() -> None:
     model.feed(0.0, DamperStatus("FL", "OK", 0.98, 90.0, 0, 35.5))
     model.feed(0.1, DamperStatus("RR", "WORN", 0.6, 95.0, 2, 41.0))
     model.feed(0.2, DtcReport(True, 3, 0x5A0064, 0xAF, 8), 135)
+    model.feed(0.3, DtcReport(True, 1, 0x5A0192, 0x00, 8), 135)  # passed: counted, not listed
+    model.feed(0.4, DtcReport(True, 2, 0x5A0292, 0x50, 8), 135)  # not yet tested: same
     text = _text(model)
     assert "SERVICE DAMPER" in text and "lamp ON" in text
     lines = text.splitlines()
@@ -33,7 +35,8 @@ def test_render_lamp_corners_and_dtcs() -> None:
     assert "no data" in row["FR"] and "no data" in row["RL"]
     dtc_row = next(line for line in lines if "C1A00-64" in line)
     assert "0xAF" in dtc_row and "warningIndicatorRequested" in text and "confirmedDTC" in text
-    assert "DTCs (1 seen of 8)" in text
+    assert "DTCs: 1 failed (3 seen of 8;" in text
+    assert "C1A01-92" not in text and "C1A02-92" not in text
     assert "frames/s" in text and "bus load @ 500 kbit/s" in text
 
 

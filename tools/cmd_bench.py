@@ -296,6 +296,8 @@ def run(args: argparse.Namespace) -> int:
             if not args.no_dash:
                 if _dash_available():
                     dash_argv = ["dash"] + (["--plain"] if args.plain else [])
+                    if args.speedup > 0:  # rates and bus load per second of bus time
+                        dash_argv += ["--time-scale", str(args.speedup)]
                     children.append(Child("dash", dash_argv, run_dir, env,
                                           stdout_to_terminal=not args.json))
                     time.sleep(1.0)  # let it connect before the first frame

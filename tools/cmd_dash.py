@@ -42,6 +42,11 @@ def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument(
         "--summary-json", type=Path, default=None, metavar="FILE", help="write the summary here"
     )
+    parser.add_argument(
+        "--time-scale", type=float, default=1.0, metavar="X",
+        help="bus seconds per wall second, e.g. the plant's --speedup: frames/s and bus load "
+        "are then per second of bus time (default 1)",
+    )
     parser.set_defaults(run=run)
     return parser
 
@@ -66,7 +71,9 @@ def run(args: argparse.Namespace, out: TextIO | None = None) -> int:
     except dbc_bus.BusError as err:
         raise CliError(str(err)) from None
 
-    model = DashboardModel(bitrate_bps=bitrate_bps)
+    if not args.time_scale > 0:
+        raise CliError(f"--time-scale must be positive, got {args.time_scale:g}")
+    model = DashboardModel(bitrate_bps=bitrate_bps, time_scale=args.time_scale)
     print_lock = threading.Lock()
 
     def print_events(events: list[Event]) -> None:

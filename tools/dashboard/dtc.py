@@ -39,3 +39,14 @@ def status_bits(status_raw: int) -> tuple[str, ...]:
     if not 0 <= status_raw <= 0xFF:
         raise ValueError(f"DTC status {status_raw:#x} is not one byte")
     return tuple(name for bit, name in enumerate(STATUS_BIT_NAMES) if status_raw >> bit & 1)
+
+
+# testFailed, testFailedThisOperationCycle, pendingDTC, confirmedDTC, testFailedSinceLastClear,
+# warningIndicatorRequested: a DTC with any of these has failed and is worth showing; the
+# rest (0x00 passed, 0x50 not yet tested) are counted, not listed.
+FAILED_STATUS_MASK = 0x01 | 0x02 | 0x04 | 0x08 | 0x20 | 0x80
+
+
+def has_failed(status_raw: int) -> bool:
+    """True when the ISO 14229-1 status byte records a failure (see FAILED_STATUS_MASK)."""
+    return bool(status_raw & FAILED_STATUS_MASK)

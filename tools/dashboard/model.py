@@ -107,13 +107,20 @@ class DashboardModel:
     to, and its length on the wire) and returns the events it caused.
     """
 
-    def __init__(self, bitrate_bps: int = 500_000, window_s: float = 1.0) -> None:
+    def __init__(
+        self, bitrate_bps: int = 500_000, window_s: float = 1.0, time_scale: float = 1.0
+    ) -> None:
+        """`time_scale`: bus seconds per second of arrival time (a plant run at --speedup X
+        sends X seconds of traffic per second); rates and loads are per second of bus time."""
         if bitrate_bps <= 0:
             raise ValueError(f"bitrate must be positive, got {bitrate_bps}")
         if window_s <= 0:
             raise ValueError(f"window must be positive, got {window_s} s")
+        if not time_scale > 0:
+            raise ValueError(f"time scale must be positive, got {time_scale}")
         self.bitrate_bps = bitrate_bps
         self.window_s = window_s
+        self.time_scale = time_scale
         self.corners: dict[str, DamperStatus | None] = {c: None for c in CORNERS}
         self.dtcs: dict[int, DtcView] = {}
         self.dtc_total: int | None = None
@@ -173,7 +180,7 @@ class DashboardModel:
             self._window_bits -= self._window.popleft()[1]
 
     def _load_pct(self) -> float:
-        return 100.0 * self._window_bits / (self.bitrate_bps * self.window_s)
+        return 100.0 * self._window_bits / (self.bitrate_bps * self.window_s * self.time_scale)
 
     def _on_damper_status(self, t_s: float, status: DamperStatus) -> list[Event]:
         corner = status.corner
@@ -245,7 +252,7 @@ class DashboardModel:
             self._evict(now_s)
         return BusStats(
             frames_total=self.frames_total,
-            frames_per_s=len(self._window) / self.window_s,
+            frames_per_s=len(self._window) / (self.window_s * self.time_scale),
             bus_load_pct=self._load_pct(),
             unknown_frames=self.unknown_frames,
             e2e_errors=dict(self.e2e_errors),
@@ -257,8 +264,10 @@ class DashboardModel:
         return self.last_t_s - self.first_t_s
 
     def summary(self) -> dict[str, Any]:
-        """Everything worth keeping after exit, JSON-able; corners keyed FL..RR as in the DBC."""
+        """Everything worth keeping after exit, JSON-able; corners keyed FL..RR as in the DBC.
+        Rates and loads are per second of bus time (see `time_scale`)."""
         duration_s = self.duration_s()
+        bus_s = duration_s * self.time_scale
         corners: dict[str, Any] = {}
         for corner, status in self.corners.items():
             corners[corner] = (
@@ -275,12 +284,13 @@ class DashboardModel:
         return {
             "duration_s": round(duration_s, 3),
             "frames_total": self.frames_total,
-            "frames_per_s": round(self.frames_total / duration_s, 1) if duration_s > 0 else 0.0,
-            "bus_load_pct": round(100.0 * self.bits_total / (self.bitrate_bps * duration_s), 2)
-            if duration_s > 0
+            "frames_per_s": round(self.frames_total / bus_s, 1) if bus_s > 0 else 0.0,
+            "bus_load_pct": round(100.0 * self.bits_total / (self.bitrate_bps * bus_s), 2)
+            if bus_s > 0
             else 0.0,
             "bus_load_peak_pct": round(self.peak_load_pct, 2),
             "bitrate_bps": self.bitrate_bps,
+            "time_scale": self.time_scale,
             "unknown_frames": self.unknown_frames,
             "e2e_errors": dict(sorted(self.e2e_errors.items())),
             "amber_lamp": self.amber_lamp,

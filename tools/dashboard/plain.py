@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from tools.dashboard.dtc import has_failed
 from tools.dashboard.model import Event
 
 
@@ -30,7 +31,12 @@ def format_summary(summary: dict[str, Any]) -> list[str]:
                 f"summary: {corner} {status['state']} health {status['health_pct']:.1f}% "
                 f"confidence {status['confidence_pct']:.1f}%"
             )
-    for dtc in summary["dtcs"]:
+    failed = [dtc for dtc in summary["dtcs"] if has_failed(dtc["status"])]
+    lines.append(
+        f"summary: {len(failed)} DTCs failed of {len(summary['dtcs'])} seen "
+        "(the others passed or not yet tested)"
+    )
+    for dtc in failed:
         bits = ", ".join(dtc["status_bits"]) or "-"
         lines.append(f"summary: DTC {dtc['code']} status 0x{dtc['status']:02X} [{bits}]")
     for name, count in summary["e2e_errors"].items():

@@ -8,6 +8,7 @@ from rich.progress_bar import ProgressBar
 from rich.table import Table
 from rich.text import Text
 
+from tools.dashboard.dtc import has_failed
 from tools.dashboard.model import DashboardModel
 
 _STATE_STYLES = {
@@ -67,12 +68,17 @@ def corner_table(model: DashboardModel) -> Table:
 
 def dtc_table(model: DashboardModel) -> Table:
     total = "?" if model.dtc_total is None else str(model.dtc_total)
-    table = Table(title=f"DTCs ({len(model.dtcs)} seen of {total})", expand=False)
+    failed = [d for d in sorted(model.dtcs.values(), key=lambda d: d.index) if has_failed(d.status)]
+    table = Table(
+        title=f"DTCs: {len(failed)} failed ({len(model.dtcs)} seen of {total}; "
+        "the others passed or not yet tested)",
+        expand=False,
+    )
     table.add_column("#", justify="right")
     table.add_column("DTC")
     table.add_column("Status", justify="right")
     table.add_column("ISO 14229-1 status bits")
-    for dtc in sorted(model.dtcs.values(), key=lambda d: d.index):
+    for dtc in failed:
         bits = ", ".join(dtc.status_bits) or "-"
         style = "bold dark_orange" if dtc.status & 0x80 else ""
         table.add_row(str(dtc.index), Text(dtc.text, style=style), f"0x{dtc.status:02X}", bits)
