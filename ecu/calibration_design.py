@@ -34,6 +34,9 @@ class VehicleData:
     ms_design_kg: tuple[float, float, float, float] = (566.0, 566.0, 480.0, 480.0)
     free_travel_m: float = 0.027  # spring-only compression before the bumpstop
     stop_margin_m: float = 0.003
+    # lightest plausible corner load (front 500 kg; rear scaled alike): a load estimate
+    # below it means a stiffened spring term (bumpstop, friction stick)
+    ms_floor_kg: tuple[float, float, float, float] = (500.0, 500.0, 424.0, 424.0)
     ms_min_kg: float = 430.0  # plausible sprung mass per corner, below: on the stop
     ms_max_kg: float = 655.0  # above: static position within the stop margin
     friction_v0_mps: float = 0.005
@@ -128,6 +131,7 @@ def design(vd: VehicleData | None = None) -> Calibration:
         travel_per_kg_q8x=tuple(int(round(t)) for t in travel_per_kg),  # type: ignore[arg-type]
         free_travel_q8x=tuple(int(round(vd.free_travel_m / M_PER_Q8X)) for _ in range(4)),  # type: ignore[arg-type]
         stop_margin_q8x=int(round(vd.stop_margin_m / M_PER_Q8X)),
+        ms_floor_kg=tuple(int(round(m)) for m in vd.ms_floor_kg),  # type: ignore[arg-type]
         ms_min_kg=int(round(vd.ms_min_kg)),
         ms_max_kg=int(round(vd.ms_max_kg)),
         wheel_clip_raw=32000,

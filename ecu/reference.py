@@ -228,6 +228,8 @@ class FloatEstimator:
                             continue
                         hq = float(np.clip(th[2 + side] / th[side] * hgain[c], 0.0, 2.0))
                         ms_est[c] = mgain[c] / th[side]
+                        if 0.0 < ms_est[c] < cal.ms_floor_kg[c]:
+                            hq = min(hq * cal.ms_floor_kg[c] / ms_est[c], 65535 / 32768.0)
                         ms_gate[c] = ms_est[c] if n_est[c] == 0 else (
                             ms_gate[c] + (ms_est[c] - ms_gate[c]) / 8.0)
                         if n_est[c] == 0:

@@ -12,7 +12,8 @@ def _normal(p: np.ndarray, y: np.ndarray) -> tuple[list[int], list[int]]:
     po = p.astype(object)
     r = po.T @ po
     n = p.shape[1]
-    return [int(r[i, j]) for i in range(n) for j in range(i, n)], [int(v) for v in po.T @ y.astype(object)]
+    upper = [int(r[i, j]) for i in range(n) for j in range(i, n)]
+    return upper, [int(v) for v in po.T @ y.astype(object)]
 
 
 def test_solution_matches_lstsq_on_badly_scaled_correlated_regressors() -> None:

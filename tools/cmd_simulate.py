@@ -13,10 +13,12 @@ def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
     """The scenario options (shared with `shockbench plant` and `bench`)."""
     p.add_argument("--road", default="B", metavar="CLASS",
                    help="ISO 8608 road class A-H, or 'flat' (default %(default)s)")
-    p.add_argument("--speed-kph", type=float, default=60.0, help="constant speed (default %(default)s)")
+    p.add_argument("--speed-kph", type=float, default=60.0,
+                   help="constant speed (default %(default)s)")
     p.add_argument("--speed-profile", metavar="TEXT",
                    help="'80', 'ramp:30:130:300' or 'stopgo:40:60:10' (overrides --speed-kph)")
-    p.add_argument("--duration-s", type=float, default=10.0, help="simulated time (default %(default)s)")
+    p.add_argument("--duration-s", type=float, default=10.0,
+                   help="simulated time (default %(default)s)")
     p.add_argument("--health", default="", metavar="FL=0.7,RR=0.8",
                    help="damper health factors in [0.2, 1.2], others 1.0 (default '%(default)s')")
     p.add_argument("--damper-table", default="nominal",

@@ -318,11 +318,20 @@ class DamperEstimator:
             ratio = ratio_q16(th[idd], th[ix], e[ix] - e[idd], self.sat[c])
             hq = (ratio * cal.health_gain_q16[c] + (1 << 16)) >> 17
             hq = 0 if hq < 0 else (65535 if hq > 65535 else hq)
-            self.health_q15[c] = hq
             ms_q4 = ratio_q16(cal.ms_gain_q16[c], th[ix], 30 + e[ix] - e_r - 28, self.sat[c])
             ms_kg = (ms_q4 + 8) >> 4 if ms_q4 > 0 else 0
             ms_kg = ms_kg if ms_kg < 0x7FFF else 0x7FFF
             self.ms_est_kg[c] = ms_kg
+            # Stiffening correction: bumpstop contacts and friction stick inflate the
+            # spring coefficient, which lowers the load estimate and h by the same factor.
+            # A load below the lightest plausible corner load is such a contamination: h
+            # is raised by at least floor / ms_est, so it can only err towards "healthy".
+            floor = cal.ms_floor_kg[c]
+            if 0 < ms_kg < floor:
+                f_q15 = div_sat(floor, ms_kg, 15, 32)
+                hq = (hq * f_q15 + (1 << 14)) >> 15
+                hq = 65535 if hq > 65535 else hq
+            self.health_q15[c] = hq
             if self.n_est[c] == 0:
                 self.ms_gate_kg[c] = ms_kg
             else:
