@@ -37,6 +37,9 @@ class VehicleData:
     # lightest plausible corner load (front 500 kg; rear scaled alike): a load estimate
     # below it means a stiffened spring term (bumpstop, friction stick)
     ms_floor_kg: tuple[float, float, float, float] = (500.0, 500.0, 424.0, 424.0)
+    # the WORN decision rescales h to at least this load (a light corner must look worn
+    # even if it carried this much; trades coverage on light fronts for no false alarm)
+    ms_worn_ref_kg: tuple[float, float, float, float] = (540.0, 540.0, 458.0, 458.0)
     ms_min_kg: float = 430.0  # plausible sprung mass per corner, below: on the stop
     ms_max_kg: float = 655.0  # above: static position within the stop margin
     friction_v0_mps: float = 0.005
@@ -132,6 +135,7 @@ def design(vd: VehicleData | None = None) -> Calibration:
         free_travel_q8x=tuple(int(round(vd.free_travel_m / M_PER_Q8X)) for _ in range(4)),  # type: ignore[arg-type]
         stop_margin_q8x=int(round(vd.stop_margin_m / M_PER_Q8X)),
         ms_floor_kg=tuple(int(round(m)) for m in vd.ms_floor_kg),  # type: ignore[arg-type]
+        ms_worn_ref_kg=tuple(int(round(m)) for m in vd.ms_worn_ref_kg),  # type: ignore[arg-type]
         ms_min_kg=int(round(vd.ms_min_kg)),
         ms_max_kg=int(round(vd.ms_max_kg)),
         wheel_clip_raw=32000,

@@ -169,6 +169,7 @@ class FloatEstimator:
         n_acc = [0, 0]
         acc_mask: list[list[int]] = [[], []]
         h_ema = np.full(4, np.nan)
+        hw_ema = np.full(4, np.nan)
         spread = np.ones(4)
         n_est = np.zeros(4, int)
         ms_est = np.zeros(4)
@@ -228,13 +229,18 @@ class FloatEstimator:
                             continue
                         hq = float(np.clip(th[2 + side] / th[side] * hgain[c], 0.0, 2.0))
                         ms_est[c] = mgain[c] / th[side]
+                        hw = hq
+                        if 0.0 < ms_est[c] < cal.ms_worn_ref_kg[c]:
+                            hw = min(hq * cal.ms_worn_ref_kg[c] / ms_est[c], 65535 / 32768.0)
                         if 0.0 < ms_est[c] < cal.ms_floor_kg[c]:
                             hq = min(hq * cal.ms_floor_kg[c] / ms_est[c], 65535 / 32768.0)
                         ms_gate[c] = ms_est[c] if n_est[c] == 0 else (
                             ms_gate[c] + (ms_est[c] - ms_gate[c]) / 8.0)
                         if n_est[c] == 0:
                             h_ema[c] = hq
+                            hw_ema[c] = hw
                         else:
+                            hw_ema[c] += (hw - hw_ema[c]) / 8.0
                             h_ema[c] += (hq - h_ema[c]) / 8.0
                             spread[c] += (abs(hq - h_ema[c]) - spread[c]) / 8.0
                         n_est[c] += 1
@@ -243,7 +249,7 @@ class FloatEstimator:
                         conf[c] = data * max(0.0, 1.0 - sp)
             if tick % per == 0:
                 st = self._states(tick, rough_hold, stop_frac, n_est, ms_est, vrms, conf,
-                                  h_ema, verdict)
+                                  h_ema, hw_ema, verdict)
                 out_t.append(tick)
                 out_h.append(h_ema.copy())
                 out_m.append(np.where(n_est > 0, ms_est, np.nan))
@@ -255,7 +261,7 @@ class FloatEstimator:
 
     def _states(self, tick: int, rough_hold: np.ndarray, stop_frac: np.ndarray,
                 n_est: np.ndarray, ms_est: np.ndarray, vrms: np.ndarray, conf: np.ndarray,
-                h_ema: np.ndarray, verdict: list[int]) -> list[int]:
+                h_ema: np.ndarray, hw_ema: np.ndarray, verdict: list[int]) -> list[int]:
         cal = self.cal
         out = []
         worn, okv = cal.worn_q15 / 32768.0, cal.ok_q15 / 32768.0
@@ -273,12 +279,14 @@ class FloatEstimator:
             else:
                 h = h_ema[c]
                 v = verdict[c]
-                if h < worn:
+                if h < worn and hw_ema[c] < worn:
                     v = WORN
                 elif h > okv:
                     v = OK
                 elif v not in (OK, WORN):
-                    v = WORN if h < 0.5 * (worn + okv) else OK
+                    v = OK
+                elif v == WORN and hw_ema[c] > okv:
+                    v = OK
                 verdict[c] = v
                 s = v
             out.append(s)

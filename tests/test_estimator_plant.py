@@ -77,12 +77,23 @@ def test_full_vehicle_class_b_fast_health_error() -> None:
     _check_verdicts(states, health, truth, tol=0.06)
 
 
-@pytest.mark.xfail(strict=True, reason="known gap: 150 N strut friction biases h low by "
-                   "0.1-0.15 (velocity estimate too coarse for the friction law)")
 def test_full_vehicle_class_b_with_150n_friction() -> None:
+    """Friction stick stiffens the spring term (load reads ~420 kg for 566 kg) and biased
+    h low by 0.10-0.15; the load-floor rescaling (h * 500 kg / ms_est) removes most of it."""
     truth = (1.0, 0.9, 0.9, 1.0)
     states, health = _estimate(*_sim("B", 40.0, 150.0, truth, seed=5, friction_n=150.0))
     _check_verdicts(states, health, truth)
+
+
+def test_heavy_front_with_friction_reads_low_but_never_worn() -> None:
+    """600 kg front, 100 N friction, class C: FL (h = 0.9) reads 0.76-0.80 for the first
+    minute (spring term stiffened, load estimate ~470 kg). It was a false WORN before the
+    WORN decision required h rescaled to 540 kg to be worn as well."""
+    truth = (0.9, 0.7, 0.75, 1.0)
+    states, _ = _estimate(*_sim("C", 70.0, 120.0, truth, seed=14,
+                                load=(600.0, 600.0, 480.0, 480.0), friction_n=100.0))
+    assert not (states[:, 0] == WORN).any() and not (states[:, 3] == WORN).any()
+    assert states[-1, 1] == WORN and states[-1, 2] == WORN
 
 
 def test_quarter_car_model() -> None:

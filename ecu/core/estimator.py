@@ -102,6 +102,7 @@ class DamperEstimator:
         # Per corner results.
         self.health_q15 = [0] * N_CORNERS
         self.h_ema_q15 = [0] * N_CORNERS
+        self.hw_ema_q15 = [0] * N_CORNERS  # smoothed health for the WORN decision
         self.spread_q15 = [Q15_MAX] * N_CORNERS
         self.n_est = [0] * N_CORNERS
         self.ms_est_kg = [0] * N_CORNERS
@@ -326,11 +327,21 @@ class DamperEstimator:
             # spring coefficient, which lowers the load estimate and h by the same factor.
             # A load below the lightest plausible corner load is such a contamination: h
             # is raised by at least floor / ms_est, so it can only err towards "healthy".
+            # The WORN decision uses a stronger rescaling (to ms_worn_ref_kg): a corner
+            # judged worn must be worn even at that load, so a heavy, stiffened corner
+            # can read low but never "service damper" (a false alarm is worse than none).
+            h_raw = hq
             floor = cal.ms_floor_kg[c]
             if 0 < ms_kg < floor:
                 f_q15 = div_sat(floor, ms_kg, 15, 32)
                 hq = (hq * f_q15 + (1 << 14)) >> 15
                 hq = 65535 if hq > 65535 else hq
+            hw = h_raw
+            ref = cal.ms_worn_ref_kg[c]
+            if 0 < ms_kg < ref:
+                f_q15 = div_sat(ref, ms_kg, 15, 32)
+                hw = (hw * f_q15 + (1 << 14)) >> 15
+                hw = 65535 if hw > 65535 else hw
             self.health_q15[c] = hq
             if self.n_est[c] == 0:
                 self.ms_gate_kg[c] = ms_kg
@@ -338,7 +349,9 @@ class DamperEstimator:
                 self.ms_gate_kg[c] += (ms_kg - self.ms_gate_kg[c]) >> 3
             if self.n_est[c] == 0:
                 self.h_ema_q15[c] = hq
+                self.hw_ema_q15[c] = hw
             else:
+                self.hw_ema_q15[c] += (hw - self.hw_ema_q15[c]) >> 3
                 self.h_ema_q15[c] += (hq - self.h_ema_q15[c]) >> 3
                 dev = hq - self.h_ema_q15[c]
                 dev = -dev if dev < 0 else dev
@@ -372,12 +385,14 @@ class DamperEstimator:
             else:
                 h = self.h_ema_q15[c]
                 v = self.verdict[c]
-                if h < cal.worn_q15:
+                if h < cal.worn_q15 and self.hw_ema_q15[c] < cal.worn_q15:
                     v = WORN
                 elif h > cal.ok_q15:
                     v = OK
                 elif v not in (OK, WORN):
-                    v = WORN if h < ((cal.worn_q15 + cal.ok_q15) >> 1) else OK
+                    v = OK
+                elif v == WORN and self.hw_ema_q15[c] > cal.ok_q15:
+                    v = OK
                 self.verdict[c] = v
                 s = v
             self.state[c] = s
