@@ -1,5 +1,6 @@
-"""Plant throughput: simulated seconds per wall second for one full vehicle, and
-corner-seconds per second for a batch of vehicles on all cores.
+"""Plant throughput: the RK4 kernel alone (us per step on fixed inputs), simulated seconds
+per wall second for one full vehicle, and corner-seconds per second for a batch of vehicles
+on all cores.
 
     python benchmarks/bench_plant.py [--duration-s 60] [--vehicles 64] [--batch-duration-s 10]
                                      [--mode processes|threads|both]
@@ -14,9 +15,13 @@ import argparse
 import os
 import time
 
+import numpy as np
+
+from plant import corner as cn
 from plant.batch import run_batch
+from plant.integrate import new_solver_state, rk4_chunk
 from plant.scenario import Scenario
-from plant.sim import run
+from plant.sim import Simulator, run
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -33,6 +38,12 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     run(Scenario(duration_s=0.1, dt_s=a.dt_s))  # JIT: compile or load the cache
     print(f"warm-up (JIT cache load or compile): {time.perf_counter() - t0:.2f} s")
+
+    for friction_n in (50.0, 0.0):
+        us = kernel_us_per_step(Scenario(road_class="D", speed_kph=60.0, duration_s=10.0,
+                                         seed=3, friction_n=friction_n, dt_s=a.dt_s))
+        print(f"kernel alone, full vehicle, class D, friction {friction_n:g} N: {us:.3f} us per "
+              f"RK4 step (CPU, best of 5; {us / 16 * 1e3:.0f} ns per corner evaluation)")
 
     for model in ("full", "quarter"):
         sc = Scenario(road_class="C", speed_kph=80.0, duration_s=a.duration_s, model=model,
@@ -61,6 +72,24 @@ def main(argv: list[str] | None = None) -> int:
               f"{mode}: {wall:.2f} s wall, {corner_s / wall:8.1f} corner-s/s "
               f"(CPU {cpu:.2f} s: {corner_s / cpu:7.1f} corner-s per CPU-s)")
     return 0
+
+
+def kernel_us_per_step(sc: Scenario) -> float:
+    """CPU microseconds per RK4 step of rk4_chunk alone, on a precomputed road."""
+    sim = Simulator(sc)
+    n_out = sc.n_samples
+    n = n_out * sim.decim
+    zr, vr = sim._road(np.arange(2 * n + 1) * (0.5 * sc.dt_s))
+    best = float("inf")
+    for _ in range(5):
+        y = sim.y.copy()
+        acc = np.empty((n, 4, 2))
+        truth = np.empty((n_out, 4, cn.N_AUX))
+        c0 = time.process_time()
+        rk4_chunk(sim.model, y, sim.params, sim.vel, sim.force, sim.curve_slope, sim.geom,
+                  zr, vr, sc.dt_s, sim.decim, acc, truth, *new_solver_state(4))
+        best = min(best, time.process_time() - c0)
+    return 1e6 * best / n
 
 
 def _cpu_s() -> float:

@@ -6,11 +6,14 @@ measured no faster than one core. Workers are forked where the platform allows (
 inherit the loaded kernels: no JIT cache load per worker), otherwise started by
 forkserver / spawn. A result travels back as its int16 counts, truth arrays and
 parameters only (the m/s^2 views are recomputed here, bit for bit as `run` makes them).
-`mode="threads"` keeps the former thread pool.
+`mode="threads"` keeps the former thread pool. Each worker tells glibc to keep freed
+blocks in its heap (mallopt): a fresh process otherwise maps and unmaps every large array
+anew, and the page faults cost 15 % of the batch's CPU time.
 """
 
 from __future__ import annotations
 
+import ctypes
 import multiprocessing as mp
 import os
 from collections.abc import Sequence
@@ -37,8 +40,22 @@ def run_batch(scenarios: Sequence[Scenario], workers: int | None = None,
     if mode == "threads":
         with ThreadPoolExecutor(max_workers=n) as pool:
             return list(pool.map(run, scenarios))
-    with ProcessPoolExecutor(max_workers=n, mp_context=_context()) as pool:
+    with ProcessPoolExecutor(max_workers=n, mp_context=_context(),
+                             initializer=_keep_freed_memory) as pool:
         return [_unpack(p) for p in pool.map(_run_packed, scenarios, chunksize=1)]
+
+
+def _keep_freed_memory() -> None:
+    """Worker start: let glibc keep freed blocks (the per-vehicle arrays, 1-3 MB each) in
+    the heap instead of unmapping them, which costs page faults on every new array."""
+    try:
+        libc = ctypes.CDLL(None)
+        mallopt = libc.mallopt
+    except (OSError, AttributeError):  # not glibc: nothing to tune
+        return
+    m_trim_threshold, m_mmap_threshold = -1, -3
+    mallopt(m_mmap_threshold, 32 << 20)
+    mallopt(m_trim_threshold, 256 << 20)
 
 
 def _context() -> Any:

@@ -12,9 +12,9 @@ import numpy as np
 from numba import njit
 
 from plant import bumpstop as bs
-from plant.damper import damper_force_slope, friction_force_slope
+from plant.damper import damper_force_pre, friction_force_slope
 from plant.params import GRAVITY_MPS2, CornerParams, FrictionParams, TopMountParams
-from plant.topmount import solve_damper_velocity
+from plant.topmount import solve_fast
 from plant.tyre import tyre_force
 
 # Packed per-corner parameter row.
@@ -52,14 +52,15 @@ def pack(corner: CornerParams, ms_actual_kg: float, topmount: TopMountParams | N
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def corner_forces(p, vel, force, i, zs, vs, zu, vu, zn, zr, vr, u_guess):
+def corner_forces(p, vel, force, slope, i, zs, vs, zu, vu, zn, zr, vr, u_guess, seg):
     """Forces of corner i (row i of p, vel, force).
 
-    Returns (f_body, f_wheel, dzn, u, f_damper, f_tyre, f_bump, f_spring, p_diss):
+    Returns (f_body, f_wheel, dzn, u, f_damper, f_tyre, f_bump, f_spring, p_diss, seg):
     f_body upward on the body at the strut top (no gravity), f_wheel upward on the wheel
     (with its weight), dzn the node velocity, u the damper velocity (> 0 extension),
-    f_damper damper + friction force (> 0 tension), p_diss the dissipated power (W).
-    u_guess only seeds the top-mount solve (the previous u).
+    f_damper damper + friction force (> 0 tension), p_diss the dissipated power (W),
+    seg the damper curve segment of u. u_guess and seg (the previous segment) only seed
+    the top-mount solve and the curve search; slope holds the curves' segment slopes.
     """
     f_spring = p[i, SPRING_PRELOAD] - p[i, KS] * (zs - zu)
     x = zu - zs
@@ -74,14 +75,15 @@ def corner_forces(p, vel, force, i, zs, vs, zu, vu, zn, zr, vr, u_guess):
     if p[i, TM_ON] != 0.0:
         k = p[i, K_TM]
         c = p[i, C_TM]
-        u = solve_damper_velocity(k * (zs - zn), vs - vu, c, vel, force, i, fn, v0, u_guess)
+        u, seg = solve_fast(k * (zs - zn), vs - vu, c, vel, force, slope, i, fn, v0, u_guess,
+                            seg)
         vn = vu + u
         f_damper = k * (zs - zn) + c * (vs - vn)
         p_diss += c * (vs - vn) * (vs - vn)
         dzn = vn
     else:
         u = vs - vu
-        fd, _, _ = damper_force_slope(u, vel, force, i, vel.shape[1] // 2)
+        fd, _, seg = damper_force_pre(u, vel, force, slope, i, seg)
         ff, _ = friction_force_slope(u, fn, v0)
         f_damper = fd + ff
         dzn = vs
@@ -95,4 +97,4 @@ def corner_forces(p, vel, force, i, zs, vs, zu, vu, zn, zr, vr, u_guess):
     p_diss += (f_tyre - f_el) * rate
     f_body = f_spring + f_bump - f_damper
     f_wheel = -f_spring - f_bump + f_damper + f_tyre - p[i, MUS] * GRAVITY_MPS2
-    return f_body, f_wheel, dzn, u, f_damper, f_tyre, f_bump, f_spring, p_diss
+    return f_body, f_wheel, dzn, u, f_damper, f_tyre, f_bump, f_spring, p_diss, seg

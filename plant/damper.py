@@ -48,6 +48,16 @@ def linear_curve_arrays(c_ns_per_m: float) -> tuple[np.ndarray, np.ndarray]:
     return vel, c_ns_per_m * vel
 
 
+def curve_slopes(vel: np.ndarray, force: np.ndarray) -> np.ndarray:
+    """Segment slopes (Ns/m) of curves (rows of vel, force): the kernel's precomputed table.
+
+    The same IEEE operation as `damper_force_slope` does on the fly, so both give the same
+    bits; shape (rows, n - 1).
+    """
+    vel2, force2 = np.atleast_2d(vel), np.atleast_2d(force)
+    return np.ascontiguousarray(np.diff(force2, axis=1) / np.diff(vel2, axis=1))
+
+
 def check_health(health: float) -> float:
     if not 0.2 <= health <= 1.2:
         raise ValueError(f"damper health must be in [0.2, 1.2], got {health}")
@@ -80,7 +90,16 @@ def damper_force_slope(v: float, vel: np.ndarray, force: np.ndarray, row: int, i
     return force[row, i] + slope * (v - vel[row, i]), slope, i
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def damper_force_pre(v: float, vel: np.ndarray, force: np.ndarray, slope: np.ndarray,
+                     row: int, i0: int):
+    """damper_force_slope with the segment slopes precomputed (curve_slopes): no division."""
+    i = segment_from(v, vel, row, i0)
+    b = slope[row, i]
+    return force[row, i] + b * (v - vel[row, i]), b, i
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def friction_force_slope(v: float, force_n: float, smoothing_mps: float):
     """(friction force, its derivative in v): F_f * v / sqrt(v^2 + v0^2).
 

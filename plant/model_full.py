@@ -23,7 +23,7 @@ N_GEOM = 13
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def rhs(y, params, vel, force, geom, zr, vr, jj, dydt, aux, u_guess):
+def rhs(y, params, vel, force, slope, geom, zr, vr, jj, dydt, aux, u_guess, seg):
     """dy/dt of the full vehicle; fills aux[i, :] for each corner."""
     z = y[0]
     vz = y[1]
@@ -41,9 +41,11 @@ def rhs(y, params, vel, force, geom, zr, vr, jj, dydt, aux, u_guess):
         zu = y[o]
         vu = y[o + 1]
         zn = y[o + 2]
-        fb, fw, dzn, u, fd, ft, fbs, fsp, pd = cn.corner_forces(
-            params, vel, force, i, zs, vs, zu, vu, zn, zr[jj, i], vr[jj, i], u_guess[i])
+        fb, fw, dzn, u, fd, ft, fbs, fsp, pd, sg = cn.corner_forces(
+            params, vel, force, slope, i, zs, vs, zu, vu, zn, zr[jj, i], vr[jj, i],
+            u_guess[i], seg[i])
         u_guess[i] = u
+        seg[i] = sg
         aux[i, cn.A_FBODY] = fb
         aux[i, cn.A_FWHEEL] = fw
         dydt[o] = vu

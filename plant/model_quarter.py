@@ -14,11 +14,11 @@ N_STATE_PER_CORNER = 6
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def rhs(y, params, vel, force, zr, vr, jj, dydt, aux, u_guess):
+def rhs(y, params, vel, force, slope, zr, vr, jj, dydt, aux, u_guess, seg):
     """dy/dt for all corners; fills aux[i, :] with the corner's outputs.
 
     zr[jj], vr[jj]: road elevation and rate under each corner. u_guess[i] seeds the
-    top-mount solve and receives the damper velocity.
+    top-mount solve and receives the damper velocity, seg[i] likewise the curve segment.
     """
     nc = params.shape[0]
     for i in range(nc):
@@ -28,9 +28,11 @@ def rhs(y, params, vel, force, zr, vr, jj, dydt, aux, u_guess):
         zu = y[o + 2]
         vu = y[o + 3]
         zn = y[o + 4]
-        fb, fw, dzn, u, fd, ft, fbs, fsp, pd = cn.corner_forces(
-            params, vel, force, i, zs, vs, zu, vu, zn, zr[jj, i], vr[jj, i], u_guess[i])
+        fb, fw, dzn, u, fd, ft, fbs, fsp, pd, sg = cn.corner_forces(
+            params, vel, force, slope, i, zs, vs, zu, vu, zn, zr[jj, i], vr[jj, i],
+            u_guess[i], seg[i])
         u_guess[i] = u
+        seg[i] = sg
         acc_s = fb / params[i, cn.MS_ACTUAL] - GRAVITY_MPS2
         acc_u = fw / params[i, cn.MUS]
         dydt[o] = vs

@@ -21,6 +21,7 @@ second kind. It is 1 at long wavelengths and falls with ``n * B`` (0.5 at about 
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, replace
 
@@ -159,6 +160,28 @@ def iso8608_psd_m3(road_class: str, n_cycles_per_m: np.ndarray | float) -> np.nd
     return road_class_gd_n0_m3(road_class) * (n / N0_CYCLES_PER_M) ** -2.0
 
 
+@functools.lru_cache(maxsize=64)
+def _spectrum_design(gd_n0_m3: float, n_fft: int, dx_m: float, n_min_cpm: float,
+                     n_max_cpm: float, track_width_m: float
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The seed-independent part of generate_track, shared read-only: (bins in the band,
+    their amplitudes m, the left-right phase spread sqrt(-2 ln gamma)). The coherence's
+    Bessel function cost about 2 ms per track, more than the rest of the generation."""
+    dn_cpm = 1.0 / (n_fft * dx_m)
+    n_bins = n_fft // 2 + 1
+    n_cpm = np.arange(n_bins) * dn_cpm
+    in_band = (n_cpm >= n_min_cpm) & (n_cpm < n_max_cpm)
+    if n_fft % 2 == 0:
+        in_band[-1] = False  # the Nyquist bin is real-only; leave it empty
+    n_band = n_cpm[in_band]
+    amp_m = np.sqrt(2.0 * gd_n0_m3 * (n_band / N0_CYCLES_PER_M) ** -2.0 * dn_cpm)
+    gamma = np.clip(isotropic_coherence(n_band, track_width_m), 1e-12, 1.0)
+    spread = np.sqrt(-2.0 * np.log(gamma))
+    for a in (in_band, amp_m, spread):
+        a.flags.writeable = False
+    return in_band, amp_m, spread
+
+
 def generate_track(
     road_class: str,
     length_m: float,
@@ -199,19 +222,12 @@ def generate_track(
 
     n_samples = int(math.floor(length_m / dx_m + 1e-9)) + 1
     n_fft = scipy.fft.next_fast_len(max(n_samples, int(math.ceil(4.0 / (n_min_cpm * dx_m)))))
-    dn_cpm = 1.0 / (n_fft * dx_m)
     n_bins = n_fft // 2 + 1
-    n_cpm = np.arange(n_bins) * dn_cpm
-    in_band = (n_cpm >= n_min_cpm) & (n_cpm < n_max_cpm)
-    if n_fft % 2 == 0:
-        in_band[-1] = False  # the Nyquist bin is real-only; leave it empty
-    n_band = n_cpm[in_band]
-    amp_m = np.sqrt(2.0 * gd_n0_m3 * (n_band / N0_CYCLES_PER_M) ** -2.0 * dn_cpm)
-
+    in_band, amp_m, spread = _spectrum_design(gd_n0_m3, n_fft, dx_m, n_min_cpm, n_max_cpm,
+                                              track_width_m)
     rng = np.random.default_rng(seed)
-    phase_left = rng.uniform(0.0, 2.0 * np.pi, n_band.size)
-    gamma = np.clip(isotropic_coherence(n_band, track_width_m), 1e-12, 1.0)
-    delta = rng.standard_normal(n_band.size) * np.sqrt(-2.0 * np.log(gamma))
+    phase_left = rng.uniform(0.0, 2.0 * np.pi, amp_m.size)
+    delta = rng.standard_normal(amp_m.size) * spread
 
     def realise(phase: np.ndarray) -> np.ndarray:
         spectrum = np.zeros(n_bins, dtype=np.complex128)

@@ -16,7 +16,7 @@ from numba import njit
 from dbc import ACCEL_LSB_MPS2
 from plant import corner as cn
 from plant import damper, model_full, model_quarter, road, speed
-from plant.integrate import MODEL_FULL, MODEL_QUARTER, accelerations, rk4_chunk
+from plant.integrate import MODEL_FULL, MODEL_QUARTER, accelerations, new_solver_state, rk4_chunk
 from plant.params import GRAVITY_MPS2, FrictionParams, VehicleParams, to_jsonable
 from plant.scenario import BUS_RATE_HZ, CORNERS, ROAD_FLAT, Scenario
 from plant.sensor import Accelerometer, AccelSpec
@@ -134,6 +134,8 @@ class Simulator:
         self.params = np.ascontiguousarray(np.array(rows))
         self.vel = np.ascontiguousarray(np.array(vels))
         self.force = np.ascontiguousarray(np.array(forces))
+        self.curve_slope = damper.curve_slopes(self.vel, self.force)
+        self.u_guess, self.seg = new_solver_state(len(self.sim_corners))
         self.geom = np.zeros(model_full.N_GEOM)
         self.geometry = vehicle_geometry(sc)
         g = self.geometry
@@ -244,7 +246,7 @@ class Simulator:
             # All body-corner and wheel accelerations vanish iff the body's heave, pitch
             # and roll accelerations and the wheels' do.
             acc, _ = accelerations(self.model, self._state(q), self.params, self.vel,
-                                   self.force, self.geom, zr, vr)
+                                   self.force, self.curve_slope, self.geom, zr, vr)
             return acc.ravel()
 
         q0 = np.zeros(n_body + nc)
@@ -271,8 +273,8 @@ class Simulator:
 
     def _corner_heights(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         nc = len(self.sim_corners)
-        _, aux = accelerations(self.model, y, self.params, self.vel, self.force, self.geom,
-                               np.zeros(nc), np.zeros(nc))
+        _, aux = accelerations(self.model, y, self.params, self.vel, self.force,
+                               self.curve_slope, self.geom, np.zeros(nc), np.zeros(nc))
         return aux[:, cn.A_ZS].copy(), aux[:, cn.A_ZU].copy()
 
     def _lift_body(self, dz: float) -> None:
@@ -297,9 +299,9 @@ class Simulator:
         nc = len(self.sim_corners)
         acc = np.empty((n, nc, 2))
         truth = np.empty((n_out, nc, cn.N_AUX))
-        rk4_chunk(self.model, self.y, self.params, self.vel, self.force, self.geom,
-                  np.ascontiguousarray(zr), np.ascontiguousarray(vr), dt, self.decim,
-                  acc, truth)
+        rk4_chunk(self.model, self.y, self.params, self.vel, self.force, self.curve_slope,
+                  self.geom, np.ascontiguousarray(zr), np.ascontiguousarray(vr), dt,
+                  self.decim, acc, truth, self.u_guess, self.seg)
         if not np.all(np.isfinite(self.y)):
             raise FloatingPointError("integration diverged (non-finite state)")
         k0 = self.step // self.decim

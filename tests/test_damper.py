@@ -77,6 +77,26 @@ def test_linear_damper_option() -> None:
         assert damper.damper_force_slope(v, v2, f2, 0, 3)[0] == pytest.approx(1500.0 * v)
 
 
+@pytest.mark.parametrize("table", ["nominal", "degraded30"])
+def test_precomputed_slopes_give_the_same_force_to_the_bit(table: str) -> None:
+    """The kernel's curve (slopes tabulated once, search from the last segment) equals the
+    on-the-fly slope computation exactly, from any starting segment (at a breakpoint
+    itself either adjacent segment may be taken: the same force to rounding)."""
+    vel, force = damper.curve_arrays(table, 0.7)
+    v2, f2 = vel.reshape(1, -1), force.reshape(1, -1)
+    slope = damper.curve_slopes(v2, f2)
+    assert slope.shape == (1, damper.N_POINTS - 1)
+    rng = np.random.default_rng(3)
+    for v in np.concatenate([rng.normal(0.0, 0.8, 200), vel, [-4.0, 4.0]]):
+        ref = damper.damper_force_slope(float(v), v2, f2, 0, damper.N_POINTS // 2)
+        for start in (0, 5, damper.N_POINTS - 2):
+            got = damper.damper_force_pre(float(v), v2, f2, slope, 0, start)
+            if v in vel:  # either segment: the same force to rounding
+                assert got[0] == pytest.approx(ref[0], rel=1e-12, abs=1e-9)
+            else:
+                assert got[0] == ref[0] and got[1] == ref[1]
+
+
 def test_friction_is_smoothed_coulomb() -> None:
     f, slope = damper.friction_force_slope(1.0, 100.0, 0.005)
     assert f == pytest.approx(100.0, rel=1e-4)

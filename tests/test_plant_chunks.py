@@ -20,8 +20,11 @@ def test_chunks_equal_whole_run_with_mems_sensors() -> None:
     for c in CORNERS:
         np.testing.assert_array_equal(joined.body_raw[c], whole.body_raw[c])
         np.testing.assert_array_equal(joined.wheel_raw[c], whole.wheel_raw[c])
-        np.testing.assert_allclose(joined.truth[f"damper_force_{c}_n"],
-                                   whole.truth[f"damper_force_{c}_n"], atol=1e-6)
+    # The top-mount solver's guesses carry over between chunks: every truth value is the
+    # same to the bit, not only the quantised counts.
+    assert joined.truth.keys() == whole.truth.keys()
+    for name, values in whole.truth.items():
+        np.testing.assert_array_equal(joined.truth[name], values, err_msg=name)
 
 
 def test_batch_returns_the_same_results_in_order() -> None:
