@@ -32,7 +32,11 @@ class VehicleData:
     compression_n: tuple[float, ...] = (284, 343, 461, 627, 862, 1000, 1196)
     ks_n_per_m: tuple[float, float, float, float] = (28_000.0, 28_000.0, 26_000.0, 26_000.0)
     ms_design_kg: tuple[float, float, float, float] = (566.0, 566.0, 480.0, 480.0)
-    free_travel_m: float = 0.027  # spring-only compression before the bumpstop
+    # The model is trusted up to this compression (from the design position): the soft
+    # stage of the bumpstop (27-70 mm, 60 N/mm) is absorbed by the spring term well
+    # enough; gating at first contact (27 mm) lost whole axles of heavy or rough-road
+    # runs (ROAD_TOO_ROUGH, NO_VERDICT_LOAD) for no accuracy gain (docs/estimator.md).
+    stop_gate_travel_m: float = 0.040
     stop_margin_m: float = 0.003
     # lightest plausible corner load (front 500 kg; rear scaled alike): a load estimate
     # below it means a stiffened spring term (bumpstop, friction stick)
@@ -132,7 +136,7 @@ def design(vd: VehicleData | None = None) -> Calibration:
         ms_design_kg=tuple(int(round(m)) for m in vd.ms_design_kg),  # type: ignore[arg-type]
         ms_gain_q16=tuple(int(round(g * 65536)) for g in ms_gain),  # type: ignore[arg-type]
         travel_per_kg_q8x=tuple(int(round(t)) for t in travel_per_kg),  # type: ignore[arg-type]
-        free_travel_q8x=tuple(int(round(vd.free_travel_m / M_PER_Q8X)) for _ in range(4)),  # type: ignore[arg-type]
+        stop_gate_travel_q8x=tuple(int(round(vd.stop_gate_travel_m / M_PER_Q8X)) for _ in range(4)),  # type: ignore[arg-type]
         stop_margin_q8x=int(round(vd.stop_margin_m / M_PER_Q8X)),
         ms_floor_kg=tuple(int(round(m)) for m in vd.ms_floor_kg),  # type: ignore[arg-type]
         ms_worn_ref_kg=tuple(int(round(m)) for m in vd.ms_worn_ref_kg),  # type: ignore[arg-type]

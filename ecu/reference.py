@@ -158,7 +158,7 @@ class FloatEstimator:
         lam = 1.0 - 2.0 ** -cal.forget_shift
         ms_design = np.array(cal.ms_design_kg, float)
         tpk = np.array(cal.travel_per_kg_q8x, float)
-        thr = np.array(cal.free_travel_q8x, float) - cal.stop_margin_q8x
+        thr = np.array(cal.stop_gate_travel_q8x, float) - cal.stop_margin_q8x
         hgain = np.array(cal.health_gain_q16, float) / 65536.0
         mgain = np.array(cal.ms_gain_q16, float) / 65536.0
         vms_e = 2.0 ** -cal.vrel_rms_shift

@@ -198,7 +198,7 @@ def test_node_flags_e2e_bad_and_missing_corners() -> None:
 
 
 def test_node_with_the_real_core_and_dtc_store(tmp_path) -> None:
-    core_mod = pytest.importorskip("ecu.core.pipeline")
+    import ecu.core.pipeline as core_mod
     from ecu.calibration_io import load_calibration
     from ecu.dtc_store import load_snapshot, save_snapshot
     from plant import sim

@@ -4,8 +4,6 @@ that each stored value fits the word its name declares."""
 
 from __future__ import annotations
 
-import importlib.util
-
 import numpy as np
 import pytest
 from scipy import signal
@@ -89,15 +87,6 @@ def test_pathological_inputs_keep_every_store_in_range(name: str) -> None:
         assert sat.count > 0  # full scale through gain >= 1 filters clipped, counted
 
 
-def _have(*modules: str) -> bool:
-    try:
-        return all(importlib.util.find_spec(m) is not None for m in modules)
-    except ModuleNotFoundError:
-        return False
-
-
-@pytest.mark.skipif(not _have("ecu.core.estimator", "ecu.calibration_io"),
-                    reason="estimator not in the tree yet")
 @pytest.mark.parametrize("name", sorted(_patterns()))
 def test_pathological_inputs_through_estimator(name: str) -> None:
     from ecu.calibration_io import load_calibration
@@ -112,14 +101,6 @@ def test_pathological_inputs_through_estimator(name: str) -> None:
     assert est.checked > 0
 
 
-def _ecu_core_available() -> bool:
-    return all(
-        importlib.util.find_spec(m) is not None
-        for m in ("ecu.core.pipeline", "ecu.core.estimator", "ecu.calibration_io")
-    )
-
-
-@pytest.mark.skipif(not _ecu_core_available(), reason="estimator / pipeline not in the tree yet")
 @pytest.mark.parametrize("name", sorted(_patterns()))
 def test_pathological_inputs_through_ecu_core(name: str) -> None:
     from ecu.calibration_io import load_calibration

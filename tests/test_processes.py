@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-import importlib.util
 import subprocess
 import threading
 import time
 from pathlib import Path
 
 import can
-import pytest
 
 from dbc import bus as canbus
 from dbc import codec
@@ -18,8 +16,6 @@ from tests.test_bus import clean_can_env, free_port  # noqa: F401
 from tools.cmd_bench import SHOCKBENCH_CMD
 
 REPO = Path(__file__).resolve().parents[1]
-HAVE_CORE = importlib.util.find_spec("ecu.core.pipeline") is not None
-HAVE_DASH = importlib.util.find_spec("tools.cmd_dash") is not None
 
 
 def spawn(argv: list[str], log: Path) -> subprocess.Popen[bytes]:
@@ -57,12 +53,10 @@ def test_bus_plant_ecu_dash_processes(clean_can_env, monkeypatch, tmp_path) -> N
 
         listener = threading.Thread(target=listen, daemon=True)
         listener.start()
-        if HAVE_CORE:
-            procs["ecu"] = spawn(["ecu", "--dtc-store", str(tmp_path / "dtc.json")],
-                                 tmp_path / "ecu.log")
-            wait_for(tmp_path / "ecu.log", "running on", procs["ecu"], 20)
-        if HAVE_DASH:
-            procs["dash"] = spawn(["dash", "--plain"], tmp_path / "dash.log")
+        procs["ecu"] = spawn(["ecu", "--dtc-store", str(tmp_path / "dtc.json")],
+                             tmp_path / "ecu.log")
+        wait_for(tmp_path / "ecu.log", "running on", procs["ecu"], 20)
+        procs["dash"] = spawn(["dash", "--plain"], tmp_path / "dash.log")
         time.sleep(1.0)
         n_ticks = 3 * 200
         plant = spawn(["plant", "--duration-s", "3", "--speedup", "3", "--road", "C",
@@ -100,17 +94,14 @@ def test_bus_plant_ecu_dash_processes(clean_can_env, monkeypatch, tmp_path) -> N
         assert [s["SAMPLE_TICK"] for s in streams[f"ACCEL_{corner}"]] == list(range(n_ticks))
     assert len(streams["VEHICLE_SPEED"]) == n_ticks // 4
     assert [s["IGNITION"] for s in streams["OPERATION_CYCLE"]] == [1] * (n_ticks // 20) + [0]
-    if HAVE_CORE:
-        # one DAMPER_STATUS per corner per 100 ms of sample time, plus the ignition-off report
-        for corner in ("FL", "FR", "RL", "RR"):
-            assert len(streams[f"DAMPER_STATUS_{corner}"]) >= n_ticks // 20
-        assert "DTC_REPORT" in streams
-    if HAVE_DASH:
-        assert (tmp_path / "dash.log").read_text().strip()
+    # one DAMPER_STATUS per corner per 100 ms of sample time, plus the ignition-off report
+    for corner in ("FL", "FR", "RL", "RR"):
+        assert len(streams[f"DAMPER_STATUS_{corner}"]) >= n_ticks // 20
+    assert "DTC_REPORT" in streams
+    assert (tmp_path / "dash.log").read_text().strip()
     assert "ProcessLookupError" not in (tmp_path / "bus.log").read_text()
 
 
-@pytest.mark.skipif(not HAVE_CORE, reason="ecu.core.pipeline (EcuCore) not built yet")
 def test_bench_json(clean_can_env, monkeypatch, tmp_path) -> None:  # noqa: F811
     import json
 

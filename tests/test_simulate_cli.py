@@ -56,7 +56,6 @@ def test_quarter_single_corner_has_only_its_columns(tmp_path: Path) -> None:
 
 
 def test_simulate_log_uses_plant_frames(tmp_path: Path) -> None:
-    pytest.importorskip("plant.frames")
     out, log = tmp_path / "o.csv", tmp_path / "o.log"
     assert main(["simulate", "--duration-s", "0.5", "--csv", str(out), "--log", str(log)]) == 0
     assert log.stat().st_size > 0

@@ -33,16 +33,6 @@ class CliError(Exception):
     """A bad argument or input: printed as one line, exit code 2."""
 
 
-def _load(name: str) -> ModuleType | None:
-    module_name = SUBCOMMANDS[name]
-    try:
-        return importlib.import_module(module_name)
-    except ModuleNotFoundError as err:
-        if err.name == module_name:
-            return None  # subcommand not built yet
-        raise
-
-
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="shockbench",
@@ -50,10 +40,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
     subparsers.required = True
-    for name in SUBCOMMANDS:
-        module = _load(name)
-        if module is not None:
-            module.add_subparser(subparsers)
+    for module_name in SUBCOMMANDS.values():
+        module: ModuleType = importlib.import_module(module_name)
+        module.add_subparser(subparsers)
     return parser
 
 

@@ -252,12 +252,6 @@ def say(text: str) -> None:
     print(f"shockbench bench: {text}", file=sys.stderr, flush=True)
 
 
-def _dash_available() -> bool:
-    import importlib.util
-
-    return importlib.util.find_spec("tools.cmd_dash") is not None
-
-
 def run(args: argparse.Namespace) -> int:
     if not args.speedup > 0:
         raise CliError(f"--speedup {args.speedup:g} must be > 0 for the bench")
@@ -294,15 +288,12 @@ def run(args: argparse.Namespace) -> int:
             children.append(Child("ecu", ecu_argv, run_dir, env))
             children[-1].wait_for_line("running on", READY_TIMEOUT_S, stop)
             if not args.no_dash:
-                if _dash_available():
-                    dash_argv = ["dash"] + (["--plain"] if args.plain else [])
-                    if args.speedup > 0:  # rates and bus load per second of bus time
-                        dash_argv += ["--time-scale", str(args.speedup)]
-                    children.append(Child("dash", dash_argv, run_dir, env,
-                                          stdout_to_terminal=not args.json))
-                    time.sleep(1.0)  # let it connect before the first frame
-                else:
-                    say("no dashboard in this build (`shockbench dash`), continuing without")
+                dash_argv = ["dash"] + (["--plain"] if args.plain else [])
+                # rates and bus load per second of bus time
+                dash_argv += ["--time-scale", str(args.speedup)]
+                children.append(Child("dash", dash_argv, run_dir, env,
+                                      stdout_to_terminal=not args.json))
+                time.sleep(1.0)  # let it connect before the first frame
             plant = Child("plant", ["plant", *_scenario_argv(args), "--speedup",
                                     str(args.speedup)], run_dir, env)
             children.append(plant)

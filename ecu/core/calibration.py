@@ -57,7 +57,7 @@ class Calibration:
     ms_design_kg: tuple[int, int, int, int]
     ms_gain_q16: tuple[int, int, int, int]  # ms_est_kg = (ms_gain_q16 / ratio_x) see docs
     travel_per_kg_q8x: tuple[int, int, int, int]  # static compression per extra kg
-    free_travel_q8x: tuple[int, int, int, int]  # compression to bumpstop contact at design
+    stop_gate_travel_q8x: tuple[int, int, int, int]  # compression (from design) not to pass
     stop_margin_q8x: int
     ms_floor_kg: tuple[int, int, int, int]  # lightest plausible load: below, h is rescaled
     ms_worn_ref_kg: tuple[int, int, int, int]  # WORN must hold with h rescaled to this load
@@ -100,7 +100,7 @@ class Calibration:
             if len(getattr(self, name)) != n:
                 raise ValueError(f"calibration {name} needs {n} entries")
         for name in ("health_gain_q16", "ms_design_kg", "ms_gain_q16", "travel_per_kg_q8x",
-                     "free_travel_q8x", "ms_floor_kg", "ms_worn_ref_kg"):
+                     "stop_gate_travel_q8x", "ms_floor_kg", "ms_worn_ref_kg"):
             if len(getattr(self, name)) != N_CORNERS:
                 raise ValueError(f"calibration {name} needs 4 entries (FL FR RL RR)")
         if not 0 < self.ok_q15 < 65536 or not 0 < self.worn_q15 <= self.ok_q15:

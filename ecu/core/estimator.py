@@ -207,7 +207,7 @@ class DamperEstimator:
                 if dm > 0:
                     stat = dm * cal.travel_per_kg_q8x[c]
             # dynamic compression from the exact chain (band-passed X, q8x)
-            if x0 + stat > cal.free_travel_q8x[c] - cal.stop_margin_q8x:
+            if x0 + stat > cal.stop_gate_travel_q8x[c] - cal.stop_margin_q8x:
                 stop[c] = True
                 self.stop_ticks[c] += 1
             # --- remainder R(v) (table) and friction sign, each through L

@@ -295,14 +295,15 @@ def ecu_view(spec: RunSpec, result: Any) -> _View:
 RunEcu = Callable[[Any], Any]
 
 
-def run_one(spec: RunSpec, suite: str = "quick", run_ecu: RunEcu | None = None
-            ) -> dict[str, Any]:
-    """Simulate `spec`, run the ECU over it, and measure: a JSON-able dict."""
+def run_one(spec: RunSpec, suite: str = "quick", run_ecu: RunEcu | None = None,
+            calibration: Any = None) -> dict[str, Any]:
+    """Simulate `spec`, run the ECU (a fresh core of `calibration`, default the live ECU's)
+    over it, and measure: a JSON-able dict."""
     import time
 
     from plant.batch import run_batch
     from tools.evaluation import indicators, metrics
-    from tools.evaluation.ecurun import ecu_digest
+    from tools.evaluation.ecurun import default_core, ecu_digest
     from tools.evaluation.ecurun import run_ecu as streaming_ecu
 
     t0 = time.perf_counter()
@@ -310,7 +311,10 @@ def run_one(spec: RunSpec, suite: str = "quick", run_ecu: RunEcu | None = None
     t_sim = time.perf_counter() - t0
     view = ecu_view(spec, result)
     t0 = time.perf_counter()
-    trace = (run_ecu or streaming_ecu)(view)
+    if run_ecu is None:
+        trace = streaming_ecu(view, core=default_core(calibration))
+    else:
+        trace = run_ecu(view)
     t_ecu = time.perf_counter() - t0
     m = metrics.run_metrics(trace, view.speed_kph, spec.health)
     ind = indicators.run_indicators(view)
@@ -320,16 +324,15 @@ def run_one(spec: RunSpec, suite: str = "quick", run_ecu: RunEcu | None = None
             "wall_s": {"plant": round(t_sim, 3), "ecu": round(t_ecu, 3)}}
 
 
-def _run_indexed(args: tuple[RunSpec, str]) -> dict[str, Any]:
-    return run_one(*args)
-
-
 def run_campaign(specs: Sequence[RunSpec], suite: str, jobs: int = 1, progress: bool = True,
                  on_result: Callable[[dict[str, Any]], None] | None = None
                  ) -> list[dict[str, Any]]:
     """run_one over `specs` on `jobs` processes; results in the order of `specs`."""
     from tqdm import tqdm
 
+    from tools.evaluation.ecurun import load_calibration
+
+    calibration = load_calibration()  # one firmware + calibration snapshot for every run
     jobs = max(1, min(jobs, len(specs)))
     results: dict[str, dict[str, Any]] = {}
     bar = tqdm(total=len(specs), desc=f"eval {suite}", unit="run", disable=not progress,
@@ -337,10 +340,11 @@ def run_campaign(specs: Sequence[RunSpec], suite: str, jobs: int = 1, progress: 
     try:
         if jobs == 1:
             for s in specs:
-                _collect(results, run_one(s, suite), bar, on_result)
+                _collect(results, run_one(s, suite, calibration=calibration), bar,
+                         on_result)
         else:
             with ProcessPoolExecutor(max_workers=jobs) as pool:
-                futures = [pool.submit(run_one, s, suite) for s in specs]
+                futures = [pool.submit(run_one, s, suite, None, calibration) for s in specs]
                 for f in as_completed(futures):
                     _collect(results, f.result(), bar, on_result)
     finally:

@@ -89,10 +89,28 @@ def damper_dtc_indices() -> tuple[int, ...]:
 
 
 def default_core(calibration: Any = None) -> Any:
-    """The EcuCore the live `shockbench ecu` runs (fresh DTC memory)."""
+    """The EcuCore the live `shockbench ecu` runs (fresh DTC memory); `calibration` a
+    loaded ecu.core.calibration.Calibration (default: the live ECU's default file)."""
+    if calibration is not None:
+        from ecu.core.pipeline import EcuCore
+
+        return EcuCore(calibration)
     from tools.replay.engine import build_core
 
-    return build_core(calibration)
+    return build_core(None)
+
+
+def load_calibration() -> Any:
+    """The live ECU's default calibration, loaded once: a campaign passes this one object to
+    every run, and its worker processes fork after the firmware modules were imported, so
+    every run uses the same firmware, calibration and plant even if the files change
+    meanwhile."""
+    import ecu.core.pipeline  # noqa: F401  (imported before the workers fork)
+    import plant.batch  # noqa: F401  (the plant too)
+    from ecu.calibration_io import load_calibration as load
+
+    ecu_digest()
+    return load(None)
 
 
 def _counts(result: Any, which: str) -> list[list[int]]:

@@ -1,0 +1,55 @@
+"""The README's main command end to end: `shockbench bench --health FL=0.7` (bus, plant, ECU
+and dashboard as separate OS processes) confirms the FL "service damper" DTC, lights the amber
+lamp, and the dashboard shows both; the healthy corners get no service DTC."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+from pathlib import Path
+
+from dbc import bus as canbus
+from tests.test_bus import clean_can_env, free_port  # noqa: F401
+from tools.cmd_bench import SHOCKBENCH_CMD
+from tools.dashboard.dtc import dtc_text
+
+REPO = Path(__file__).resolve().parents[1]
+CONFIRMED_DTC = 0x08
+WARNING_INDICATOR = 0x80
+
+
+def test_bench_confirms_worn_front_left(clean_can_env, monkeypatch, tmp_path) -> None:  # noqa: F811
+    from ecu.core.dtc import DtcKind, dtc_code
+
+    port = free_port()
+    monkeypatch.setenv("CAN_INTERFACE", "remote")
+    monkeypatch.setenv("CAN_CHANNEL", canbus.default_url(port))
+    run_dir = tmp_path / "run"
+    proc = subprocess.run(
+        [*SHOCKBENCH_CMD, "bench", "--plain", "--json", "--road", "C", "--speed-kph", "80",
+         "--duration-s", "120", "--health", "FL=0.7", "--speedup", "10",
+         "--run-dir", str(run_dir)],
+        cwd=REPO, capture_output=True, text=True, timeout=240,
+    )
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads(proc.stdout)
+
+    assert summary["amber_lamp"] is True
+    assert summary["corners"]["FL"]["service_damper"] is True
+    assert summary["corners"]["FL"]["state"] == "WORN"
+    assert 55.0 <= summary["corners"]["FL"]["health_pct"] <= 80.0  # true health 70 %
+    for corner in ("FR", "RL", "RR"):
+        assert summary["corners"][corner]["service_damper"] is False, corner
+        assert summary["corners"][corner]["state"] != "WORN", corner
+    fl_code = dtc_text(dtc_code(DtcKind.DAMPER, 0))
+    failed = {d["dtc"]: d["status"] for d in summary["dtcs_failed"]}
+    assert set(failed) == {fl_code}
+    assert failed[fl_code] & CONFIRMED_DTC and failed[fl_code] & WARNING_INDICATOR
+
+    # the dashboard process saw the same: lamp on, FL DTC confirmed with the lamp request
+    dash = (run_dir / "dash.log").read_text()
+    assert "SERVICE DAMPER lamp ON" in dash
+    fl_lines = [line for line in dash.splitlines() if f"DTC {fl_code}" in line]
+    assert any("+confirmedDTC" in line and "+warningIndicatorRequested" in line
+               for line in fl_lines), fl_lines
+    assert "summary: FL WORN" in dash
