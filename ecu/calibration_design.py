@@ -42,8 +42,10 @@ class VehicleData:
     # below it means a stiffened spring term (bumpstop, friction stick)
     ms_floor_kg: tuple[float, float, float, float] = (500.0, 500.0, 424.0, 424.0)
     # the WORN decision rescales h to at least this load (a light corner must look worn
-    # even if it carried this much; trades coverage on light fronts for no false alarm)
-    ms_worn_ref_kg: tuple[float, float, float, float] = (540.0, 540.0, 458.0, 458.0)
+    # even if it carried this much; trades coverage on light fronts for no false alarm).
+    # Front 560 kg: at 540 a 620 kg front with 100 N friction (load read 540, h 0.79 for
+    # 0.9) was a false WORN; rears unchanged (no rear false alarm seen in the stress runs).
+    ms_worn_ref_kg: tuple[float, float, float, float] = (560.0, 560.0, 458.0, 458.0)
     ms_min_kg: float = 430.0  # plausible sprung mass per corner, below: on the stop
     ms_max_kg: float = 655.0  # above: static position within the stop margin
     friction_v0_mps: float = 0.005
