@@ -124,18 +124,18 @@ class TickAligner:
         return out
 
 
-_NO_SAMPLES = (0,) * N_CORNERS
-_ALL_OK = (True,) * N_CORNERS
+_NO_SAMPLES = (0, 0, 0, 0)
+_ALL_OK = (True, True, True, True)
+_NONE_OK = (False, False, False, False)
 
 
 def _tick(tick: int, slots: list[tuple[int, int] | None] | None) -> AlignedTick:
     if slots is None:
-        return AlignedTick(tick, _NO_SAMPLES, _NO_SAMPLES,  # type: ignore[arg-type]
-                           (False,) * N_CORNERS)  # type: ignore[arg-type]
-    if None not in slots:  # the common case: all four corners delivered
-        a, b, c, d = slots
-        return AlignedTick(tick, (a[0], b[0], c[0], d[0]),  # type: ignore[index]
-                           (a[1], b[1], c[1], d[1]), _ALL_OK)  # type: ignore[index]
+        return AlignedTick(tick, _NO_SAMPLES, _NO_SAMPLES, _NONE_OK)
+    a, b, c, d = slots
+    if a is not None and b is not None and c is not None and d is not None:
+        # the common case: all four corners delivered
+        return AlignedTick(tick, (a[0], b[0], c[0], d[0]), (a[1], b[1], c[1], d[1]), _ALL_OK)
     body = tuple(s[0] if s else 0 for s in slots)
     wheel = tuple(s[1] if s else 0 for s in slots)
     ok = tuple(s is not None for s in slots)
