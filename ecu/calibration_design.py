@@ -56,6 +56,9 @@ class VehicleData:
     stop_holdoff_ticks: int = 30  # 150 ms: the 20 Hz low-pass tail of a stop contact
     load_gate_min_est: int = 20
     rough_stop_frac: float = 0.05  # near-stop time fraction giving ROAD_TOO_ROUGH
+    # EMA of the 1 s health estimates over 16 solves (was 8): |err| p95 0.052 -> 0.049 on
+    # the 24-run grid, same confirmations, no false WORN (docs/estimator.md)
+    h_ema_shift: int = 4
     worn: float = 0.80
     ok: float = 0.85
 
@@ -151,6 +154,7 @@ def design(vd: VehicleData | None = None) -> Calibration:
         vrel_out_gain_q16=int(round(MPS_PER_Q8V * 1000 * 64 * 65536)),
         worn_q15=int(round(vd.worn * 32768)),
         ok_q15=int(round(vd.ok * 32768)),
+        h_ema_shift=vd.h_ema_shift,
         conf_min_halfpct=160,
         conf_spread_ref_q15=int(round(0.10 * 32768)),
         conf_ticks_full=60 * FS_HZ,

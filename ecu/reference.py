@@ -240,8 +240,9 @@ class FloatEstimator:
                             h_ema[c] = hq
                             hw_ema[c] = hw
                         else:
-                            hw_ema[c] += (hw - hw_ema[c]) / 8.0
-                            h_ema[c] += (hq - h_ema[c]) / 8.0
+                            ke = 2.0 ** -cal.h_ema_shift
+                            hw_ema[c] += (hw - hw_ema[c]) * ke
+                            h_ema[c] += (hq - h_ema[c]) * ke
                             spread[c] += (abs(hq - h_ema[c]) - spread[c]) / 8.0
                         n_est[c] += 1
                         data = min(valid[ax], cal.conf_ticks_full) / cal.conf_ticks_full

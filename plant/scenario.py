@@ -44,6 +44,15 @@ class RoadEvent:
             raise ValueError(f"unknown road event {self.kind!r} (known: {', '.join(EVENT_KINDS)})")
         if self.kind == "bump" and self.side != "both":
             raise ValueError("a speed bump spans both tracks (side must be 'both')")
+        if self.side not in ("left", "right", "both"):
+            raise ValueError(f"unknown {self.kind} side {self.side!r} (known: left, right, both)")
+        what = "depth" if self.kind == "pothole" else "height"
+        if not (math.isfinite(self.x_m) and self.x_m >= 0):
+            raise ValueError(f"{self.kind} position must be >= 0 m, got {self.x_m:g}")
+        if not (math.isfinite(self.size_m) and 0 < self.size_m <= 0.5):
+            raise ValueError(f"{self.kind} {what} must be in (0, 0.5] m, got {self.size_m:g}")
+        if not (math.isfinite(self.length_m) and 0 < self.length_m <= 100):
+            raise ValueError(f"{self.kind} length must be in (0, 100] m, got {self.length_m:g}")
 
 
 def _check_corner(name: str) -> str:

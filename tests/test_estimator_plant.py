@@ -179,31 +179,47 @@ def _grid(n: int) -> list[tuple[str, float, tuple[float, ...], float, float, int
 
 @cache
 def _campaign() -> tuple[tuple[tuple[str, float, float, float, int, float], ...],
-                         tuple[float, ...]]:
+                         tuple[float, ...], int, int]:
+    """(false WORN cases, |h error| where OK/WORN, worn corners confirmed, worn corners)."""
     false_worn, errors = [], []
+    n_worn = n_confirmed = 0
     for road, kph, truth, load, fric, seed in _grid(16):
         states, health = _estimate(*_sim(road, kph, 200.0, truth, seed=seed,
                                          load=(load, load, 480.0, 480.0), friction_n=fric))
         for c, h in enumerate(truth):
             if h >= 0.9 and (states[:, c] == WORN).any():
                 false_worn.append((road, kph, load, fric, c, h))
+            if h <= 0.75:
+                n_worn += 1
+                worn = (states[:, c] == WORN).astype(int)
+                n_confirmed += bool((np.convolve(worn, np.ones(3, int), "valid") >= 3).any())
             if states[-1, c] in (OK, WORN):
                 errors.append(float(abs(health[-1, c] - h)))
-    return tuple(false_worn), tuple(errors)
+    return tuple(false_worn), tuple(errors), n_confirmed, n_worn
 
 
 @pytest.mark.slow
-def test_campaign_grid_no_false_worn_and_error_bound() -> None:
+def test_campaign_grid_no_false_worn_and_achieved_bounds() -> None:
     """16 random runs of 200 s (classes B-D, front 500-640 kg, friction 0-150 N): no false
-    WORN; |h error| p95 <= 0.07 where OK/WORN (measured 0.066, max 0.077)."""
-    false_worn, errors = _campaign()
+    WORN; achieved (docs/estimator.md): |h error| p95 0.066 (max 0.072) where OK/WORN,
+    26 of 37 worn corners confirmed (3 consecutive WORN windows)."""
+    false_worn, errors, n_confirmed, n_worn = _campaign()
     assert not false_worn
     assert np.percentile(errors, 95) <= 0.07
+    assert n_worn == 37 and n_confirmed >= 26
 
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="known gap: issue target p95 <= 0.05 not met (0.066; "
                    "friction 100-150 N and class D fronts, docs/estimator.md Status)")
 def test_campaign_grid_issue_error_target() -> None:
-    _, errors = _campaign()
+    _, errors, _, _ = _campaign()
     assert np.percentile(errors, 95) <= 0.05
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="known gap: 26/37 worn corners confirmed, target 95 %; "
+                   "heavy fronts and friction stiffen the spring term (NO_VERDICT_LOAD)")
+def test_campaign_grid_issue_coverage_target() -> None:
+    _, _, n_confirmed, n_worn = _campaign()
+    assert n_confirmed >= 0.95 * n_worn

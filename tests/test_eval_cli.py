@@ -37,4 +37,5 @@ def test_list_prints_every_run_with_its_command(capsys: pytest.CaptureFixture[st
     assert len(lines) == 14
     assert all("shockbench simulate --road" in line and "shockbench replay" in line
                for line in lines)
-    assert any("--only quick-1003" in line for line in lines)  # potholes: exact form
+    assert not any("approximate" in line for line in lines)  # every field has an option
+    assert any(line.startswith("quick-1003") and "--pothole" in line for line in lines)

@@ -229,6 +229,9 @@ def _scenario_argv(args: argparse.Namespace) -> list[str]:
         if isinstance(action, argparse._StoreTrueAction):
             if value:
                 argv.append(action.option_strings[0])
+        elif isinstance(action, argparse._AppendAction):
+            for item in value or ():
+                argv += [action.option_strings[0], str(item)]
         elif value is not None and value != "":
             argv += [action.option_strings[0], str(value)]
     return argv

@@ -71,6 +71,7 @@ class Calibration:
     vrel_out_gain_q16: int  # VREL_RMS raw (1/64 mm/s) = rms_q8v * gain >> 16
     worn_q15: int
     ok_q15: int  # hysteresis: back to OK above this
+    h_ema_shift: int  # EMA of the 1 s health estimates (reported, WORN decision): 2**-shift
     conf_min_halfpct: int  # confident when at or above
     conf_spread_ref_q15: int  # spread of h giving zero confidence
     conf_ticks_full: int  # valid ticks for full data confidence
@@ -86,7 +87,8 @@ class Calibration:
                     raise ValueError(f"calibration {f.name}: {x!r} is not an int")
         if self.sample_rate_hz != 200:
             raise ValueError(f"calibration sample_rate_hz must be 200, got {self.sample_rate_hz}")
-        for name in ("bp_shift", "vel_shift_start", "vel_shift_final", "forget_shift"):
+        for name in ("bp_shift", "vel_shift_start", "vel_shift_final", "forget_shift",
+                     "h_ema_shift"):
             s = getattr(self, name)
             if not 1 <= s <= 20:
                 raise ValueError(f"calibration {name} must be 1..20, got {s}")

@@ -351,8 +351,9 @@ class DamperEstimator:
                 self.h_ema_q15[c] = hq
                 self.hw_ema_q15[c] = hw
             else:
-                self.hw_ema_q15[c] += (hw - self.hw_ema_q15[c]) >> 3
-                self.h_ema_q15[c] += (hq - self.h_ema_q15[c]) >> 3
+                ke = cal.h_ema_shift
+                self.hw_ema_q15[c] += (hw - self.hw_ema_q15[c]) >> ke
+                self.h_ema_q15[c] += (hq - self.h_ema_q15[c]) >> ke
                 dev = hq - self.h_ema_q15[c]
                 dev = -dev if dev < 0 else dev
                 self.spread_q15[c] += (dev - self.spread_q15[c]) >> 3

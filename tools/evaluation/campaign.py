@@ -13,20 +13,20 @@ import os
 import shlex
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, replace
 from typing import Any
 
 import numpy as np
 
 from dbc import CORNERS
+from plant.output_errors import apply_output_errors
+from plant.output_errors import perturb_counts as perturb_counts  # re-export
 
 SUITES = ("quick", "full")
 SUITE_SEED = {"quick": 8608, "full": 1990}
 HEALTH_LEVELS = (1.0, 0.95, 0.9, 0.85, 0.8, 0.75, 0.7, 0.6, 0.5)
 HEALTHY_LEVELS = (1.0, 0.95, 0.9)
 ROAD_CLASSES = ("A", "B", "C", "D", "E")
-INT16_MAX = 32767
-COUNTS_PER_G = 2048
 
 
 @dataclass(frozen=True)
@@ -87,45 +87,66 @@ class RunSpec:
             topmount=self.topmount, events=events, front=front, rear=rear,
             topmount_params=replace(tm, k_n_per_m=tm.k_n_per_m * self.topmount_k_scale))
 
-    def unsupported_by_simulate(self) -> list[str]:
-        """Fields `shockbench simulate` has no option for (non-default here)."""
-        out = []
-        for name, default in (("tyre_scale", 1.0), ("spring_scale_front", 1.0),
-                              ("spring_scale_rear", 1.0), ("topmount_k_scale", 1.0),
-                              ("extra_noise_counts", 0.0), ("extra_bias_counts", 0.0),
-                              ("range_g", 16.0), ("start_offset_s", 0.0)):
-            if getattr(self, name) != default:
-                out.append(name)
-        if self.potholes:
-            out.append("potholes")
-        return out
+    def output_errors(self) -> Any:
+        """The plant.output_errors.OutputErrors between the plant and the ECU (start offset,
+        extra sensor errors; seeded by the run's seed)."""
+        from plant.output_errors import OutputErrors
 
-    def reproduce_command(self, suite: str) -> str:
-        """`shockbench simulate ... && shockbench replay ...` for this run, and the exact
-        `shockbench eval --only` form when simulate lacks an option."""
-        stem = f"{self.run_id}"
+        return OutputErrors(skip_s=self.start_offset_s, noise_counts=self.extra_noise_counts,
+                            bias_counts=self.extra_bias_counts, range_g=self.range_g,
+                            seed=self.seed)
+
+    def simulate_argv(self, log_path: str = "run.log") -> list[str]:
+        """`shockbench simulate` argv writing exactly this run's ECU input as a CAN log:
+        parsed back, it gives `scenario()` and `output_errors()`."""
         args = ["shockbench", "simulate", "--road", self.road_class,
                 "--speed-profile", self.speed_profile,
-                "--duration-s", f"{self.duration_s + self.start_offset_s:g}",
+                "--duration-s", _num(self.duration_s + self.start_offset_s),
                 "--seed", str(self.seed), "--model", self.model, "--sensor", self.sensor,
-                "--health", ",".join(f"{c}={h:g}" for c, h in zip(CORNERS, self.health,
-                                                                   strict=True)),
-                "--friction-n", f"{self.friction_n:g}"]
+                "--health", ",".join(f"{c}={_num(h)}" for c, h in zip(CORNERS, self.health,
+                                                                       strict=True)),
+                "--friction-n", _num(self.friction_n)]
         if self.load_front_kg is not None or self.load_rear_kg is not None:
             from plant.params import FRONT_CORNER, REAR_CORNER
 
             lf = self.load_front_kg or FRONT_CORNER.ms_kg
             lr = self.load_rear_kg or REAR_CORNER.ms_kg
-            args += ["--load-kg", f"F={lf:g},R={lr:g}"]
+            args += ["--load-kg", f"F={_num(lf)},R={_num(lr)}"]
         if not self.topmount:
             args.append("--no-topmount")
-        args += ["--csv", f"{stem}.csv", "--log", f"{stem}.log"]
-        cmd = shlex.join(args) + " && " + shlex.join(["shockbench", "replay", f"{stem}.log"])
-        missing = self.unsupported_by_simulate()
-        if missing:
-            cmd += (f"  # approximate: simulate has no option for {', '.join(missing)}; exact: "
-                    + shlex.join(["shockbench", "eval", "--suite", suite, "--only", self.run_id]))
-        return cmd
+        if self.tyre_scale != 1.0:
+            args += ["--tyre-scale", _num(self.tyre_scale)]
+        if (self.spring_scale_front, self.spring_scale_rear) != (1.0, 1.0):
+            args += ["--spring-scale",
+                     f"F={_num(self.spring_scale_front)},R={_num(self.spring_scale_rear)}"]
+        if self.topmount_k_scale != 1.0:
+            args += ["--topmount-scale", _num(self.topmount_k_scale)]
+        for (x, d, ln), side in zip(self.potholes, _alternate(len(self.potholes)),
+                                    strict=True):
+            args += ["--pothole", f"{_num(x)}:{_num(d)}:{_num(ln)}:{side}"]
+        if self.start_offset_s:
+            args += ["--skip-s", _num(self.start_offset_s)]
+        if self.extra_noise_counts:
+            args += ["--extra-noise-counts", _num(self.extra_noise_counts)]
+        if self.extra_bias_counts:
+            args += ["--extra-bias-counts", _num(self.extra_bias_counts)]
+        if self.range_g != 16.0:
+            args += ["--range-g", _num(self.range_g)]
+        return args + ["--log", log_path]
+
+    def reproduce_command(self, suite: str) -> str:
+        """`shockbench simulate ... --log RUN.log && shockbench replay RUN.log --json`: the
+        run's exact ECU input, then the ECU over it (`shockbench eval --suite SUITE --only
+        RUN_ID` reruns it with the campaign's metrics)."""
+        log = f"{self.run_id}.log"
+        return (shlex.join(self.simulate_argv(log)) + " && "
+                + shlex.join(["shockbench", "replay", log, "--json"]))
+
+
+def _num(x: float) -> str:
+    """Shortest text that parses back to exactly x."""
+    short = f"{x:g}"
+    return short if float(short) == x else repr(float(x))
 
 
 def _alternate(n: int) -> list[str]:
@@ -245,51 +266,10 @@ def suite_runs(suite: str, n_monte_carlo: int | None = None) -> list[RunSpec]:
 
 
 # ---- one run -----------------------------------------------------------------------------
-@dataclass
-class _View:
-    """The part of a SimResult the ECU sees (after the start offset), sensors perturbed."""
-
-    time_s: np.ndarray
-    speed_kph: np.ndarray
-    corners: tuple[str, ...]
-    body_raw: dict[str, np.ndarray]
-    wheel_raw: dict[str, np.ndarray]
-    truth: dict[str, np.ndarray]
-    body_mps2: dict[str, np.ndarray] = field(default_factory=dict)
-    wheel_mps2: dict[str, np.ndarray] = field(default_factory=dict)
-
-
-def perturb_counts(raw: np.ndarray, noise_counts: float, bias_counts: float, range_g: float,
-                   rng: np.random.Generator) -> np.ndarray:
-    """Extra sensor error on int16 counts: white noise (std), a fixed offset, and clipping at
-    the sensor's full scale; rounded and returned as int16."""
-    x = raw.astype(np.float64) + bias_counts
-    if noise_counts > 0:
-        x = x + rng.normal(0.0, noise_counts, size=x.shape)
-    full = min(INT16_MAX, int(round(range_g * COUNTS_PER_G)))
-    return np.clip(np.round(x), -full - (1 if full == INT16_MAX else 0), full).astype(np.int16)
-
-
-def ecu_view(spec: RunSpec, result: Any) -> _View:
-    """Cut the start offset and apply the extra sensor errors (seeded by the run)."""
-    from dbc import ACCEL_LSB_MPS2
-
-    k0 = int(round(spec.start_offset_s * 200))
-    rng = np.random.default_rng([spec.seed, 0xE7A1])
-    body: dict[str, np.ndarray] = {}
-    wheel: dict[str, np.ndarray] = {}
-    for c in result.corners:
-        for src, dst in ((result.body_raw, body), (result.wheel_raw, wheel)):
-            bias = float(rng.uniform(-spec.extra_bias_counts, spec.extra_bias_counts))
-            dst[c] = perturb_counts(np.asarray(src[c])[k0:], spec.extra_noise_counts, bias,
-                                    spec.range_g, rng)
-    view = _View(time_s=np.asarray(result.time_s)[k0:] - spec.start_offset_s,
-                 speed_kph=np.asarray(result.speed_kph)[k0:], corners=tuple(result.corners),
-                 body_raw=body, wheel_raw=wheel,
-                 truth={k: np.asarray(v)[k0:] for k, v in result.truth.items()})
-    view.body_mps2 = {c: v * ACCEL_LSB_MPS2 for c, v in body.items()}
-    view.wheel_mps2 = {c: v * ACCEL_LSB_MPS2 for c, v in wheel.items()}
-    return view
+def ecu_view(spec: RunSpec, result: Any) -> Any:
+    """Cut the start offset and apply the extra sensor errors (seeded by the run): the
+    SimResult the ECU sees (plant.output_errors, as `shockbench simulate` applies them)."""
+    return apply_output_errors(result, spec.output_errors())
 
 
 RunEcu = Callable[[Any], Any]

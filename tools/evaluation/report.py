@@ -33,10 +33,10 @@ METHOD = [
     "service-damper DTC (ISO 14229 confirmedDTC bit), false DTCs (confirmed at true health "
     ">= 0.9), seconds in each state. Verdict: 'service' if confirmed, else the state held "
     "longest in the last 30 s.",
-    "- Each run's `shockbench simulate ... && shockbench replay` command uses the simulate "
-    "options that exist; where a varied field has none (tyre, spring and top-mount stiffness, "
-    "extra sensor errors, start offset, potholes) the command is marked approximate and the "
-    "exact `shockbench eval --suite S --only RUN` follows.", ""]
+    "- Each run's `shockbench simulate ... --log RUN.log && shockbench replay RUN.log --json` "
+    "command writes exactly the ECU input of the run (every varied field, start offset and "
+    "extra sensor errors included); `shockbench eval --suite S --only RUN` reruns it with "
+    "these metrics.", ""]
 TARGET_ERROR_P95 = 0.05
 TARGET_DETECT_P = 0.95
 TARGET_DETECT_KM = 10.0
