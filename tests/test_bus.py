@@ -71,8 +71,8 @@ def loopback(monkeypatch, clean_can_env):
         canbus.stop_server(server)
 
 
-def check_stream(received: list[can.Message], n_ticks: int) -> None:
-    """Every frame arrived, E2E-valid, counters and SAMPLE_TICK continuous per stream."""
+def e2e_streams(received: list[can.Message]) -> dict[str, list[dict[str, int]]]:
+    """Decoded signals per message name; asserts every frame is E2E-valid in its stream."""
     by_name: dict[str, list[dict[str, int]]] = {}
     receivers: dict[str, E2EReceiver] = {}
     for msg in received:
@@ -80,6 +80,12 @@ def check_stream(received: list[can.Message], n_ticks: int) -> None:
         rx = receivers.setdefault(decoded.name, E2EReceiver(decoded.name))
         assert rx.check(msg.data) is E2EStatus.OK, decoded.name
         by_name.setdefault(decoded.name, []).append(decoded.signals)
+    return by_name
+
+
+def check_stream(received: list[can.Message], n_ticks: int) -> None:
+    """Every frame arrived, E2E-valid, counters and SAMPLE_TICK continuous per stream."""
+    by_name = e2e_streams(received)
     for corner in ("FL", "FR", "RL", "RR"):
         ticks = [s["SAMPLE_TICK"] for s in by_name[f"ACCEL_{corner}"]]
         assert ticks == list(range(n_ticks))

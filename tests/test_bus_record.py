@@ -84,3 +84,15 @@ def test_record_bad_arguments(loopback, tmp_path, capsys) -> None:  # noqa: F811
     assert main(["record", "-o", str(tmp_path / "x.unknownsuffix"), "--duration", "0.1"]) == 2
     assert "x.unknownsuffix" in capsys.readouterr().err
     assert main(["record", "-o", str(tmp_path / "nodir" / "x.log"), "--duration", "0.1"]) == 2
+
+
+def test_unknown_suffix_shuts_the_bus_down(tmp_path) -> None:
+    """The bus opened before the bad file name is closed: the error is the only line."""
+    proc = subprocess.run(
+        [*SHOCKBENCH_CMD, "record", "-o", str(tmp_path / "x.unknownsuffix"), "--duration", "0.1",
+         "-i", "virtual", "-c", "record-bad-suffix"],
+        capture_output=True, text=True, timeout=60, cwd=Path(__file__).resolve().parents[1],
+    )
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "No write support" in lines[0]

@@ -161,3 +161,14 @@ def test_bus_going_away_is_one_line_and_exit_1(capsys: pytest.CaptureFixture[str
     assert len(err) == 1 and err[0].startswith("shockbench dash: error: CAN bus went away:")
     assert "summary: bus lost:" in captured.out
     assert re.search(r"^\[\s*\d+\.\d{3}\] bus_lost\s+bus lost: ", captured.out, re.M)
+
+
+def test_bad_time_scale_leaves_no_open_bus() -> None:
+    """Checked before the bus opens: only the error line, no 'not properly shut down'."""
+    proc = subprocess.run(
+        [sys.executable, "-m", "tools.cli", "dash", "--plain", "--time-scale", "0",
+         "-i", "virtual", "-c", f"dash-{uuid.uuid4().hex}"],
+        capture_output=True, text=True, timeout=60, cwd=Path(__file__).resolve().parents[1],
+    )
+    assert proc.returncode == 2
+    assert proc.stderr.strip() == "shockbench dash: error: --time-scale must be positive, got 0"

@@ -29,6 +29,11 @@ def test_from_runs_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) ->
     bad.write_text("{\"run_id\": \"quick-000\"}\nnot json\n")
     assert main(["eval", "--from-runs", str(bad), "--out", str(tmp_path)]) == 2
     assert "bad.jsonl:2: not a saved run" in capsys.readouterr().err
+    binary = tmp_path / "binary.jsonl"
+    binary.write_bytes(b"garbage\x00\xff\n")  # not even text: one line, no traceback
+    assert main(["eval", "--from-runs", str(binary), "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "binary.jsonl: not a saved-runs file" in err and "\n" not in err
 
 
 def test_list_prints_every_run_with_its_command(capsys: pytest.CaptureFixture[str]) -> None:

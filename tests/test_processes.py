@@ -5,14 +5,13 @@ from __future__ import annotations
 import subprocess
 import threading
 import time
+from collections.abc import Iterable
 from pathlib import Path
 
 import can
 
 from dbc import bus as canbus
-from dbc import codec
-from dbc.e2e import E2EReceiver, E2EStatus
-from tests.test_bus import clean_can_env, free_port  # noqa: F401
+from tests.test_bus import clean_can_env, e2e_streams, free_port  # noqa: F401
 from tools.cmd_bench import SHOCKBENCH_CMD
 
 REPO = Path(__file__).resolve().parents[1]
@@ -22,6 +21,18 @@ def spawn(argv: list[str], log: Path) -> subprocess.Popen[bytes]:
     out = log.open("w")
     return subprocess.Popen([*SHOCKBENCH_CMD, *argv], cwd=REPO, stdout=out, stderr=out,
                             stdin=subprocess.DEVNULL)
+
+
+def terminate_all(procs: Iterable[subprocess.Popen[bytes]]) -> None:
+    """Stop the children still running: SIGTERM, then SIGKILL after 5 s."""
+    for proc in procs:
+        if proc.poll() is None:
+            proc.terminate()
+            try:
+                proc.wait(5)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait(5)
 
 
 def wait_for(log: Path, marker: str, proc: subprocess.Popen[bytes], timeout_s: float) -> None:
@@ -73,23 +84,10 @@ def test_bus_plant_ecu_dash_processes(clean_can_env, monkeypatch, tmp_path) -> N
     finally:
         stop.set()
         canbus.shutdown_quietly(bus)
-        for proc in procs.values():
-            if proc.poll() is None:
-                proc.terminate()
-                try:
-                    proc.wait(5)
-                except subprocess.TimeoutExpired:
-                    proc.kill()
-                    proc.wait(5)
+        terminate_all(procs.values())
 
     # every plant frame arrived, E2E-valid, counters and SAMPLE_TICK continuous per stream
-    streams: dict[str, list[dict[str, int]]] = {}
-    receivers: dict[str, E2EReceiver] = {}
-    for msg in received:
-        decoded = codec.decode(msg)
-        rx = receivers.setdefault(decoded.name, E2EReceiver(decoded.name))
-        assert rx.check(msg.data) is E2EStatus.OK, decoded.name
-        streams.setdefault(decoded.name, []).append(decoded.signals)
+    streams = e2e_streams(received)
     for corner in ("FL", "FR", "RL", "RR"):
         assert [s["SAMPLE_TICK"] for s in streams[f"ACCEL_{corner}"]] == list(range(n_ticks))
     assert len(streams["VEHICLE_SPEED"]) == n_ticks // 4
@@ -168,3 +166,15 @@ def test_bench_sigint_stops_children(clean_can_env, monkeypatch, tmp_path) -> No
     assert "interrupted: stopping all children" in err
     assert not canbus.is_listening(port)
     assert "stopped" in (tmp_path / "run" / "ecu.log").read_text()
+
+
+def test_bench_missing_calibration_is_exit_2_before_any_child(
+        tmp_path, capsys) -> None:
+    from tools.cli import main
+
+    missing = tmp_path / "none.json"
+    assert main(["bench", "--no-dash", "--calibration", str(missing), "--duration-s", "1",
+                 "--run-dir", str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == f"shockbench bench: error: --calibration {missing}: no such file"
+    assert not (tmp_path / "run").exists()  # nothing was started

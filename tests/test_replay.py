@@ -12,7 +12,7 @@ import can
 import numpy as np
 import pytest
 
-from dbc import codec
+from dbc import codec, load_database
 from ecu.core.dtc import DtcKind, dtc_code
 from ecu.node import EcuNode
 from plant.frames import iter_frames
@@ -71,7 +71,12 @@ def test_foreign_logs_give_no_estimate_and_no_dtc(name: str,
 def test_every_format_replays_to_the_same_outputs(suffix: str) -> None:
     ref = replay_file(FIXTURES / "short.log", keep_outputs=True)
     got = replay_file(FIXTURES / f"short{suffix}", keep_outputs=True)
-    assert got.frames_used == ref.frames_used == 172
+    # independent count: every frame of the fixture that the plant sends, per the DBC, read
+    # by python-can's own reader (the fixture holds only valid plant frames)
+    plant_ids = {m.frame_id for m in load_database().messages if "PLANT" in m.senders}
+    n_plant = sum(m.arbitration_id in plant_ids for m in can.LogReader(FIXTURES / "short.log"))
+    assert n_plant > 100
+    assert got.frames_used == ref.frames_used == n_plant
     assert [bytes(m.data) for m in got.outputs] == [bytes(m.data) for m in ref.outputs]
     assert len(ref.outputs) > 0
 

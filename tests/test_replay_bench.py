@@ -13,7 +13,7 @@ import pytest
 
 from dbc import bus as canbus
 from tests.test_bus import clean_can_env, free_port  # noqa: F401
-from tests.test_processes import spawn, wait_for
+from tests.test_processes import spawn, terminate_all, wait_for
 from tools import cli
 from tools.replay import replay_file
 from tools.replay.engine import DTC_ID, STATUS_IDS
@@ -50,14 +50,7 @@ def test_replay_of_a_recorded_live_run_is_bit_identical(
         time.sleep(0.5)
         stop(procs["record"], tmp_path / "record.txt")
     finally:
-        for proc in procs.values():
-            if proc.poll() is None:
-                proc.terminate()
-                try:
-                    proc.wait(5)
-                except subprocess.TimeoutExpired:
-                    proc.kill()
-                    proc.wait(5)
+        terminate_all(procs.values())
 
     result = replay_file(log, keep_outputs=True, keep_recorded=True)
     live = [(m.arbitration_id, bytes(m.data)) for m in result.recorded_outputs]

@@ -189,3 +189,10 @@ def test_topmount_scale_matches_n_per_mm(tmp_path: Path) -> None:
     a = cmd_simulate.scenario_from_args(parse(["simulate", "--topmount-scale", "0.5"]))
     b = cmd_simulate.scenario_from_args(parse(["simulate", "--topmount-n-per-mm", "1000"]))
     assert a.topmount_params == b.topmount_params != TopMountParams()
+
+
+def test_unknown_log_suffix_is_an_error(tmp_path: Path, capsys) -> None:
+    rc = main(["simulate", "--duration-s", "0.1", "--log", str(tmp_path / "x.weird")])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2
+    assert len(err.splitlines()) == 1 and '".weird"' in err and "Traceback" not in err

@@ -263,6 +263,15 @@ def run(args: argparse.Namespace) -> int:
         config = canbus.resolve_config(args)
     except canbus.BusError as err:
         raise CliError(str(err)) from None
+    # the children run in the repo root: hand them the paths as the user meant them
+    if args.calibration is not None:
+        if not args.calibration.is_file():
+            raise CliError(f"--calibration {args.calibration}: no such file")
+        args.calibration = args.calibration.resolve()
+    if args.dtc_store is not None:
+        args.dtc_store = args.dtc_store.resolve()
+    if args.run_dir is not None:
+        args.run_dir = args.run_dir.resolve()
     paced_s = scenario.duration_s / args.speedup
     timeout_s = args.timeout_s if args.timeout_s is not None else 3 * paced_s + 60
     run_dir = args.run_dir or Path(tempfile.mkdtemp(prefix="shockbench-bench-"))

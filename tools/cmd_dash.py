@@ -66,13 +66,13 @@ def run(args: argparse.Namespace, out: TextIO | None = None) -> int:
     bitrate_bps = getattr(args, "bitrate", None) or dbc_bitrate_bps()
     if bitrate_bps <= 0:
         raise CliError(f"--bitrate must be positive, got {bitrate_bps}")
+    if not args.time_scale > 0:
+        raise CliError(f"--time-scale must be positive, got {args.time_scale:g}")
     try:
         bus = dbc_bus.open_bus(args)
     except dbc_bus.BusError as err:
         raise CliError(str(err)) from None
 
-    if not args.time_scale > 0:
-        raise CliError(f"--time-scale must be positive, got {args.time_scale:g}")
     model = DashboardModel(bitrate_bps=bitrate_bps, time_scale=args.time_scale)
     print_lock = threading.Lock()
 
@@ -101,7 +101,7 @@ def run(args: argparse.Namespace, out: TextIO | None = None) -> int:
                         stop.wait(1.0 / REFRESH_HZ)
     finally:
         notifier.stop()
-        _close_bus(bus)
+        dbc_bus.shutdown_quietly(bus)  # a vanished remote bus cannot close cleanly
 
     with listener.lock:
         summary = model.summary()
@@ -123,10 +123,3 @@ def _should_stop(
         return True
     return deadline is not None and time.monotonic() >= deadline
 
-
-def _close_bus(bus: can.BusABC) -> None:
-    try:
-        bus.shutdown()
-    except Exception:  # a vanished remote bus cannot close its socket cleanly
-        # mark it closed all the same, or its __del__ retries and prints a traceback at exit
-        can.BusABC.shutdown(bus)

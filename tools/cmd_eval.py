@@ -59,8 +59,12 @@ def _load_runs(path: Path, specs: list[Any]) -> list[dict[str, Any]]:
     """Saved run results (one JSON object a line), in the order of `specs` (those present)."""
     if not path.is_file():
         raise CliError(f"--from-runs {path}: no such file")
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as err:
+        raise CliError(f"--from-runs {path}: not a saved-runs file ({err})") from None
     by_id: dict[str, dict[str, Any]] = {}
-    for n, line in enumerate(path.read_text().splitlines(), 1):
+    for n, line in enumerate(text.splitlines(), 1):
         if not line.strip():
             continue
         try:

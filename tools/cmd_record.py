@@ -63,7 +63,11 @@ def run(args: argparse.Namespace) -> int:
         bus = canbus.open_bus(args)
     except canbus.BusError as err:
         raise CliError(str(err)) from None
-    logger = _open_logger(args.output)
+    try:
+        logger = _open_logger(args.output)
+    except CliError:
+        canbus.shutdown_quietly(bus)
+        raise
     count = 0
     error: str | None = None
     print(f"shockbench record: recording {bus.channel_info} to {args.output}", flush=True)

@@ -209,7 +209,7 @@ def run(args: argparse.Namespace) -> int:
             from plant import frames
 
             frames.write_log(result, args.log)
-    except OSError as err:
+    except (OSError, ValueError) as err:  # ValueError: python-can knows no such log suffix
         raise CliError(f"cannot write output: {err}") from err
     print(f"simulated {scenario.duration_s:g} s ({scenario.model}, {len(result.corners)} "
           f"corners) in {wall:.2f} s -> {args.csv or args.log}", file=sys.stderr)
