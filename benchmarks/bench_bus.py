@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import socket
 import subprocess
 import sys
 import threading
@@ -38,19 +37,13 @@ canbus.shutdown_quietly(bus)
 """
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--frames", type=int, default=20000)
     ap.add_argument("--receivers", type=int, default=1)
     args = ap.parse_args()
-    port = free_port()
+    port = canbus.free_port()
     url = canbus.default_url(port)
     server = subprocess.Popen([*SHOCKBENCH_CMD, "bus", "--port", str(port)], cwd=REPO,
                               stdout=subprocess.DEVNULL)

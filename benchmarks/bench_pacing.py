@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import socket
 import threading
 import time
 
@@ -22,12 +21,6 @@ from dbc import bus as canbus
 from plant import sim
 from plant.scenario import Scenario
 from tools import cmd_plant
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def main() -> None:
@@ -45,7 +38,7 @@ def main() -> None:
         tx = can.Bus(interface="virtual", channel="bench-pacing")
         rx = can.Bus(interface="virtual", channel="bench-pacing")
     else:
-        port = free_port()
+        port = canbus.free_port()
         server = canbus.start_server_thread(port)
         ns = argparse.Namespace(interface="remote", channel=canbus.default_url(port))
         tx = canbus.open_bus(ns, tx_only=True, autostart=False)

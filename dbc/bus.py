@@ -97,6 +97,13 @@ def describe(config: dict[str, Any]) -> str:
     return f"{config.get('interface')} {config.get('channel')}"
 
 
+def free_port(host: str = LOOPBACK_HOST) -> int:
+    """A TCP port nothing listens on right now (for a private loopback bus in tests)."""
+    with socket.socket() as s:
+        s.bind((host, 0))
+        return int(s.getsockname()[1])
+
+
 def is_listening(port: int, host: str = LOOPBACK_HOST, timeout_s: float = 0.5) -> bool:
     try:
         with socket.create_connection((host, port), timeout=timeout_s):

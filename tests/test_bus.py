@@ -24,10 +24,7 @@ from tools.cmd_bench import SHOCKBENCH_CMD
 REPO = Path(__file__).resolve().parents[1]
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+free_port = canbus.free_port  # other test modules import it from here
 
 
 def synthetic_result(n: int, seed: int = 1) -> SimpleNamespace:

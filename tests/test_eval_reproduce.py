@@ -6,9 +6,11 @@ from __future__ import annotations
 import shlex
 from pathlib import Path
 
+import can
 import numpy as np
 import pytest
 
+from dbc import codec
 from plant import csvio
 from plant.sim import run
 from tools import cmd_simulate
@@ -61,9 +63,13 @@ def test_command_writes_the_counts_the_ecu_sees(tmp_path: Path, monkeypatch) -> 
     simulate, _ = _split(spec.reproduce_command("quick"))
     monkeypatch.chdir(tmp_path)
     assert main([*simulate[1:], "--csv", "t.csv"]) == 0
-    assert (tmp_path / "t-1.log").stat().st_size > 0
     got = csvio.read_sensor_csv(tmp_path / "t.csv")
     want = campaign.ecu_view(spec, run(spec.scenario()))
+    # the log the printed replay command reads carries the same counts (python-can's reader)
+    accel_fl = [codec.decode(m).signals for m in can.LogReader(tmp_path / "t-1.log")
+                if m.arbitration_id == codec.message("ACCEL_FL").frame_id]
+    np.testing.assert_array_equal([s["BODY_ACCEL"] for s in accel_fl], want.body_raw["fl"])
+    np.testing.assert_array_equal([s["WHEEL_ACCEL"] for s in accel_fl], want.wheel_raw["fl"])
     np.testing.assert_allclose(got["time_s"], want.time_s, atol=1e-9)
     for c in ("fl", "fr", "rl", "rr"):
         np.testing.assert_array_equal(got[f"body_{c}_raw"], want.body_raw[c])

@@ -178,3 +178,22 @@ def test_bench_missing_calibration_is_exit_2_before_any_child(
     err = capsys.readouterr().err.strip()
     assert err == f"shockbench bench: error: --calibration {missing}: no such file"
     assert not (tmp_path / "run").exists()  # nothing was started
+
+
+def test_bench_relative_paths_mean_the_callers_directory(clean_can_env, monkeypatch,  # noqa: F811
+                                                         tmp_path) -> None:
+    """The children run in the repo root; relative --calibration / --run-dir still name files
+    in the directory the bench was started from."""
+    port = free_port()
+    monkeypatch.setenv("CAN_INTERFACE", "remote")
+    monkeypatch.setenv("CAN_CHANNEL", canbus.default_url(port))
+    (tmp_path / "bad.json").write_text("{not json")
+    proc = subprocess.run(
+        [*SHOCKBENCH_CMD, "bench", "--no-dash", "--json", "--run-dir", "run",
+         "--calibration", "bad.json", "--duration-s", "2"],
+        cwd=tmp_path, capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 1  # the ECU child rejected the (found) calibration
+    ecu_log = (tmp_path / "run" / "ecu.log").read_text()
+    assert f"calibration {tmp_path / 'bad.json'}:" in ecu_log and "no such file" not in ecu_log
+    assert str(tmp_path / "run" / "dtc.json") in ecu_log
+    assert not canbus.is_listening(port)

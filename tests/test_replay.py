@@ -260,3 +260,13 @@ def test_realtime_skips_error_frames_and_optionally_recorded_ecu_frames(tmp_path
         assert rx.recv(0.1) is None
     assert (played.sent, played.skipped_ecu_outputs, played.skipped_error_frames) == (1, 1, 1)
     assert got[0] is not None and got[0].arbitration_id == accel.arbitration_id
+
+
+def test_unknown_plot_format_is_a_one_line_error_before_the_replay(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    out = tmp_path / "health.txt"
+    assert cli.main(["replay", str(FIXTURES / "short.log"), "--plot", str(out)]) == 2
+    captured = capsys.readouterr()
+    err = captured.err.strip()
+    assert "\n" not in err and f"--plot {out}: unknown image format '.txt'" in err
+    assert "png" in err and captured.out == "" and not out.exists()

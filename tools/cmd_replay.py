@@ -65,8 +65,19 @@ def _check_file(path: Path) -> None:
         raise CliError(f"{path}: not a file")
 
 
+def _check_plot_format(path: Path) -> None:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    formats = FigureCanvasAgg.get_supported_filetypes()
+    if path.suffix and path.suffix.lower().lstrip(".") not in formats:  # none: matplotlib's png
+        raise CliError(f"--plot {path}: unknown image format '{path.suffix}' "
+                       f"(known: {', '.join(sorted(formats))})")
+
+
 def run(args: argparse.Namespace) -> int:
     _check_file(args.file)
+    if args.plot is not None:
+        _check_plot_format(args.plot)  # before a long replay, not after it
     if args.realtime:
         return _run_realtime(args)
     try:
