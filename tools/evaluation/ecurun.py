@@ -12,8 +12,9 @@ cycle. It records what DAMPER_STATUS_<C> carries at the node's 100 ms cadence
 the replay engine's bus-free copy of the live node (the frames are really encoded, E2E
 protected, decoded): the tests compare the two.
 
-This is the streaming core; a bit-identical batch form can replace `run_ecu` later
-(same signature, same EcuTrace).
+`run_ecu(..., batch=True)` runs the batch form `ecu.batch.BatchEcu` instead (numba kernel,
+bit-identical to the streaming core per tick: tests/test_ecu_batch.py); same EcuTrace.
+The default stays the streaming core.
 """
 
 from __future__ import annotations
@@ -122,12 +123,18 @@ def _counts(result: Any, which: str) -> list[list[int]]:
 
 
 def run_ecu(result: Any, core: Any = None,
-            on_status: Callable[[int, Any], None] | None = None) -> EcuTrace:
+            on_status: Callable[[int, Any], None] | None = None,
+            batch: bool = False) -> EcuTrace:
     """Step the ECU over every tick of `result` (a plant.sim.SimResult or anything with
-    `body_raw`, `wheel_raw`, `speed_kph`); returns the status trace (see module docstring)."""
+    `body_raw`, `wheel_raw`, `speed_kph`); returns the status trace (see module docstring).
+
+    `batch=True`: the bit-identical batch form; `core` (default: the live ECU's) must not
+    have stepped yet, and is only read (calibration, DTC memory), not advanced."""
     from ecu.core.pipeline import CoreInput
 
     core = core if core is not None else default_core()
+    if batch:
+        return _run_ecu_batch(result, core, on_status)
     body = _counts(result, "body_raw")
     wheel = _counts(result, "wheel_raw")
     speed_kph = np.asarray(result.speed_kph, dtype=float).tolist()
@@ -153,6 +160,35 @@ def run_ecu(result: Any, core: Any = None,
             if on_status is not None:
                 on_status(k, out)
     return _trace(rows_tick, rows)
+
+
+def _run_ecu_batch(result: Any, core: Any,
+                   on_status: Callable[[int, Any], None] | None) -> EcuTrace:
+    from ecu.batch import BatchEcu
+    from ecu.core.dtc import DTC_CODES
+    from ecu.core.pipeline import CoreOutput, CornerStatus
+
+    body = np.asarray(_counts(result, "body_raw"), dtype=np.int64).T
+    wheel = np.asarray(_counts(result, "wheel_raw"), dtype=np.int64).T
+    n = len(np.asarray(result.speed_kph))
+    if body.shape[0] != n or wheel.shape[0] != n:
+        raise ValueError(f"counts have {body.shape[0]} ticks, speed_kph {n}")
+    out = BatchEcu.from_core(core).run(body, wheel, None, cycle_start_after=(0,))
+    rows_tick = list(range(0, n, STATUS_EVERY_TICKS))
+    dtc_idx = list(damper_dtc_indices())
+    if on_status is not None:
+        for k in rows_tick:
+            corners = tuple(CornerStatus(int(out.state[k, c]), int(out.health_q15[k, c]),
+                                         int(out.confidence_halfpct[k, c]),
+                                         int(out.saturation_count[k, c]),
+                                         int(out.vrel_rms_q6_mmps[k, c])) for c in range(4))
+            on_status(k, CoreOutput(corners, DTC_CODES,  # type: ignore[arg-type]
+                                    tuple(int(v) for v in out.dtc_status[k]),
+                                    bool(out.amber_lamp[k])))
+    t = np.array(rows_tick, dtype=np.int64)
+    return EcuTrace(tick=t, state=out.state[t], health_q15=out.health_q15[t],
+                    confidence_halfpct=out.confidence_halfpct[t],
+                    damper_dtc_status=out.dtc_status[t][:, dtc_idx])
 
 
 def _row(out: Any, dtc_idx: Sequence[int]) -> tuple[int, ...]:

@@ -1,0 +1,1098 @@
+"""Batch form of `ecu.core.pipeline.EcuCore`: whole runs at once, bit-identical outputs.
+
+The per-tick path of the core (sample hold, plausibility monitors, estimator filters,
+integrators, regressors and normal equations, state machine, DTC manager, outputs) is
+mirrored operation by operation in one numba kernel on int64 words. The once-per-second
+solve is the streaming core's own `DamperEstimator._solve`, run on a `DamperEstimator`
+whose state is loaded from and stored back to the kernel's arrays, and operation-cycle
+starts are the streaming `DtcManager`'s own; so the window-end code is shared, not copied.
+
+Where Python ints could outgrow 64 bits (they never wrap) the kernel is safe by bound, and
+`BatchEcu` checks those bounds on the calibration before it runs (ValueError otherwise):
+- biquad accumulator: sum |coeff| * 2**31 + rounding < 2**63;
+- normal equations: reg_limit**2 * solve_period * 2**forget_shift (geometric bound of a
+  forgotten sum) < 2**62;
+- v**2 (v int32) <= 2**62; the velocity mean is bounded by |a_rel| * 2**vel_shift_final.
+tests/test_ecu_batch.py compares every output of every tick with the streaming core.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from ecu.core.calibration import N_REGRESSORS, Calibration
+from ecu.core.dtc import DTC_TABLE, N_DTC, DtcManager
+from ecu.core.estimator import N_TRI, DamperEstimator
+from ecu.core.pipeline import EcuCore
+from ecu.core.plausibility import PlausibilityParams
+
+S64_MAX = (1 << 63) - 1
+N_CORNERS = 4
+
+
+@dataclass(frozen=True)
+class BatchOutput:
+    """Per tick (T rows) what `EcuCore.step` returned: corner status fields (T, 4),
+    `dtc_status` (T, N_DTC) ISO 14229-1 bytes in `CoreOutput.dtc_codes` order, `amber_lamp` (T,)."""
+
+    state: np.ndarray
+    health_q15: np.ndarray
+    confidence_halfpct: np.ndarray
+    saturation_count: np.ndarray
+    vrel_rms_q6_mmps: np.ndarray
+    dtc_status: np.ndarray
+    amber_lamp: np.ndarray
+
+
+# --------------------------------------------------------------------------- kernel
+@njit(cache=True, inline="always")
+def _sat32(x, sat, c):
+    if x > 0x7FFFFFFF:
+        if sat[c] < 255:
+            sat[c] += 1
+        return 0x7FFFFFFF
+    if x < -0x80000000:
+        if sat[c] < 255:
+            sat[c] += 1
+        return -0x80000000
+    return x
+
+
+@njit(cache=True, inline="always")
+def _biquad(x, st, co, shift, sat, c):
+    # st = x1 x2 y1 y2; co = b0 b1 b2 -a1 -a2 (one stage); |acc| < 2**63 by the bound check
+    x = _sat32(x, sat, c)
+    acc = co[0] * x + co[1] * st[0] + co[2] * st[1] + co[3] * st[2] + co[4] * st[3]
+    y = _sat32((acc + (1 << (shift - 1))) >> shift, sat, c)
+    st[1] = st[0]
+    st[0] = x
+    st[3] = st[2]
+    st[2] = y
+    return y
+
+
+@njit(cache=True, inline="always")
+def _hp4(st, x, k, half, sat, c):
+    i = 0
+    while i < 8:
+        y = st[i]
+        y = y - ((y + half) >> k) + x - st[i + 1]
+        y = _sat32(y, sat, c)
+        st[i + 1] = x
+        st[i] = y
+        x = y
+        i += 2
+    return x
+
+
+@njit(cache=True, inline="always")
+def _report(i, r, ign, status, deb, failed, healing, aging, dcfg):
+    # ecu.core.dtc.DtcManager.report / _qualified_failed; dcfg row: inc dec fth pth jd jdv
+    # ju juv confirm wi
+    if r == 0 or ign == 0:
+        return
+    pth = dcfg[i, 3]
+    if r == 1 and deb[i] == pth and not status[i] & (0x01 | 0x40 | 0x10):
+        return  # passed again: counter stays clamped, the bits are already clear (fast path)
+    inc = dcfg[i, 0]
+    dec = dcfg[i, 1]
+    fth = dcfg[i, 2]
+    cnt = deb[i]
+    if r == 2:
+        if dcfg[i, 6] and cnt < dcfg[i, 7]:
+            cnt = dcfg[i, 7]
+        cnt = cnt + inc
+        if cnt > 0x7FFF:
+            cnt = 0x7FFF
+        if cnt > fth:
+            cnt = fth
+    elif r == 1:
+        if dcfg[i, 4] and cnt > dcfg[i, 5]:
+            cnt = dcfg[i, 5]
+        cnt = cnt - dec
+        if cnt < -0x8000:
+            cnt = -0x8000
+        if cnt < pth:
+            cnt = pth
+    elif r == 4:
+        cnt = fth
+    else:  # r == 3
+        cnt = pth
+    deb[i] = cnt
+    if cnt >= fth:
+        st = status[i]
+        if not st & 0x02:
+            failed[i] = failed[i] + 1 if failed[i] < 255 else 255
+        st = (st | 0x01 | 0x02 | 0x04 | 0x20) & ~(0x40 | 0x10)
+        if failed[i] >= dcfg[i, 8]:
+            st |= 0x08
+            if dcfg[i, 9]:
+                st |= 0x80
+        healing[i] = 0
+        aging[i] = 0
+        status[i] = st
+    elif cnt <= pth:
+        status[i] &= ~(0x01 | 0x40 | 0x10)
+
+
+@njit(cache=True, inline="always")
+def _damper_enabled(c, status, deb, need_complete):
+    for kind in range(1, 10):  # SENSOR_KINDS + LOAD
+        i = kind * 4 + c
+        st = status[i]
+        if st & 0x03 or deb[i] > 0:
+            return False
+        if need_complete and st & 0x40:
+            return False
+    return True
+
+
+# --------------------------------------------------------------------------- window end
+# DamperEstimator._solve and ecu.core.linsolve on int64 words. Python ints never wrap, so
+# each step that could leave int64 there is either mirrored exactly (saturating shifts and
+# adds) or detected conservatively (products, running sums): then `flag[0]` is set, nothing
+# is stored, and the caller runs the streaming Python code on the same state instead.
+_LIM62 = 1 << 62
+_PROD_SAFE = 4.0e18  # < 2**62: a product whose float estimate is below fits int64 exactly
+
+
+@njit(cache=True, inline="always")
+def _hit(sat, c):
+    if sat[c] < 255:
+        sat[c] += 1
+
+
+@njit(cache=True, inline="always")
+def _rsr(x, n):
+    """fixmath.rshift_round for 1 <= n <= 62 without the overflowing add."""
+    return (x >> n) + ((x >> (n - 1)) & 1)
+
+
+@njit(cache=True, inline="always")
+def _mul(a, b, flag):
+    if abs(float(a) * float(b)) >= _PROD_SAFE:
+        flag[0] = 1
+        return 0
+    return a * b
+
+
+@njit(cache=True, inline="always")
+def _chk(s, flag):
+    if s > _LIM62 or s < -_LIM62:
+        flag[0] = 1
+
+
+@njit(cache=True)
+def _shs(x, e, sat, c):
+    """linsolve._shift_signed."""
+    if e > 0:
+        return _rsr(x, e) if e < 63 else 0
+    if e < 0:
+        n = -e
+        if n < 63:
+            if x > (S64_MAX >> n):
+                _hit(sat, c)
+                return S64_MAX
+            if x < ((-S64_MAX - 1) >> n):
+                _hit(sat, c)
+                return -S64_MAX - 1
+            return x << n
+        if x > 1:
+            _hit(sat, c)
+            return S64_MAX
+        if x < -2:
+            _hit(sat, c)
+            return -S64_MAX - 1
+        return x * (1 << 62)
+    return x
+
+
+@njit(cache=True)
+def _bitlen(x):
+    b = 0
+    while x:
+        x >>= 1
+        b += 1
+    return b
+
+
+@njit(cache=True)
+def _udiv_frac(num, den, fb):
+    dividend = num << fb
+    if (dividend >> 32) >= den:
+        return 0xFFFFFFFF
+    rem = dividend >> 32
+    quo = 0
+    for i in range(32):
+        bit = (dividend >> (31 - i)) & 1
+        rem = (rem << 1) | bit
+        quo <<= 1
+        if rem >= den:
+            rem -= den
+            quo |= 1
+    return quo
+
+
+@njit(cache=True)
+def _div_sat32(num, den, fb, sat, c, count):
+    """fixmath.div_sat(num, den, fb, 32, counter if count else None)."""
+    if den == 0:
+        if num == 0:
+            return 0
+        if count:
+            _hit(sat, c)
+        return 0x7FFFFFFF if num > 0 else -0x80000000
+    neg = (num < 0) != (den < 0)
+    n_abs = -num if num < 0 else num
+    d_abs = -den if den < 0 else den
+    q2 = _udiv_frac(n_abs, d_abs, fb + 1)
+    if q2 == 0xFFFFFFFF:
+        if count:
+            _hit(sat, c)
+        return -0x80000000 if neg else 0x7FFFFFFF
+    mag = (q2 + 1) >> 1
+    r = -mag if neg else mag
+    if r > 0x7FFFFFFF:
+        if count:
+            _hit(sat, c)
+        return 0x7FFFFFFF
+    if r < -0x80000000:
+        if count:
+            _hit(sat, c)
+        return -0x80000000
+    return r
+
+
+@njit(cache=True)
+def _ratio_q16(num, den, exp2, sat, c):
+    """linsolve.ratio_q16."""
+    if den == 0:
+        _hit(sat, c)
+        return 0
+    s = 0
+    while ((num >> s) >= (1 << 30) or (num >> s) < -(1 << 30) or (den >> s) >= (1 << 30)
+           or (den >> s) < -(1 << 30)):
+        s += 1
+    n32 = num >> s
+    d32 = den >> s
+    if d32 == 0:
+        _hit(sat, c)
+        return 0
+    fb = 16 + exp2
+    if 0 <= fb <= 30:
+        return _div_sat32(n32, d32, fb, sat, c, True)
+    if fb > 30:
+        q = _shs(_div_sat32(n32, d32, 30, sat, c, True), 30 - fb, sat, c)
+    else:
+        q = _shs(_div_sat32(n32, d32, 0, sat, c, True), -fb, sat, c)
+    if q > 0x7FFFFFFF:
+        _hit(sat, c)
+        return 0x7FFFFFFF
+    if q < -0x80000000:
+        _hit(sat, c)
+        return -0x80000000
+    return q
+
+
+@njit(cache=True)
+def _recip(d):
+    z = 33 - _bitlen(d)
+    m = d << z if z >= 0 else d >> (-z)
+    while m >= (1 << 31):
+        m >>= 1
+        z -= 1
+    while m < (1 << 30):
+        m <<= 1
+        z += 1
+    return _udiv_frac(1 << 30, m, 31), z
+
+
+@njit(cache=True)
+def _solve_normal(rr, ry, ridge, sat, c, flag, th, e):
+    """linsolve.solve_normal_q30 (n = 10) into th, e; returns e_r."""
+    n = 10
+    idx = 0
+    for i in range(n):
+        rii = rr[idx]
+        b = _bitlen(rii) if rii > 0 else 0
+        e[i] = (b - 29) >> 1 if b > 0 else -15
+        idx += n - i
+    a = np.zeros((n, n), np.int64)
+    idx = 0
+    for i in range(n):
+        for j in range(i, n):
+            v = _shs(rr[idx], e[i] + e[j], sat, c)
+            a[i, j] = v
+            a[j, i] = v
+            idx += 1
+        v = a[i, i]
+        if ridge > 0 and v > S64_MAX - ridge:
+            _hit(sat, c)
+            v = S64_MAX
+        elif ridge < 0 and v < -S64_MAX - 1 - ridge:
+            _hit(sat, c)
+            v = -S64_MAX - 1
+        else:
+            v = v + ridge
+        a[i, i] = v
+    rmax = 0
+    for i in range(n):
+        t = _shs(ry[i], e[i], sat, c)
+        if t == -S64_MAX - 1:
+            flag[0] = 1
+            return 0
+        t = -t if t < 0 else t
+        if t > rmax:
+            rmax = t
+    e_r = _bitlen(rmax) - 30 if rmax > 0 else 0
+    bq = np.empty(n, np.int64)
+    for i in range(n):
+        bq[i] = _shs(_shs(ry[i], e[i], sat, c), e_r, sat, c)
+    lo = np.zeros((n, n), np.int64)
+    d = np.zeros(n, np.int64)
+    rec_a = np.zeros(n, np.int64)
+    z_a = np.zeros(n, np.int64)
+    w = np.zeros((n, n), np.int64)
+    for j in range(n):
+        s = a[j, j]
+        _chk(s, flag)
+        for k in range(j):
+            s -= _rsr(_mul(lo[j, k], w[j, k], flag), 30)
+            _chk(s, flag)
+        if flag[0]:
+            return 0
+        if s < (ridge >> 1) or s <= 0:
+            s = ridge if ridge > 0 else 1
+        d[j] = s
+        rec, z = _recip(s)
+        rec_a[j] = rec
+        z_a[j] = z
+        for i in range(j + 1, n):
+            t = a[i, j]
+            _chk(t, flag)
+            for k in range(j):
+                t -= _rsr(_mul(lo[i, k], w[j, k], flag), 30)
+                _chk(t, flag)
+            lo[i, j] = _shs(_mul(t, rec, flag), 31 - z, sat, c)
+            if flag[0]:
+                return 0
+        for i in range(j + 1, n):
+            w[i, j] = _rsr(_mul(lo[i, j], d[j], flag), 30)
+        if flag[0]:
+            return 0
+    y = np.zeros(n, np.int64)
+    for i in range(n):
+        t = bq[i]
+        _chk(t, flag)
+        for k in range(i):
+            t -= _rsr(_mul(lo[i, k], y[k], flag), 30)
+            _chk(t, flag)
+        y[i] = t
+    if flag[0]:
+        return 0
+    for i in range(n):
+        yi = y[i]
+        pre = 0
+        while (yi >> pre) >= (1 << 32) or (yi >> pre) < -(1 << 32):
+            pre += 1
+        zi = _shs(_mul(yi >> pre, rec_a[i], flag), 31 - z_a[i] - pre, sat, c)
+        th[i] = zi
+    if flag[0]:
+        return 0
+    for i in range(n - 1, -1, -1):
+        t = th[i]
+        _chk(t, flag)
+        for k in range(i + 1, n):
+            t -= _rsr(_mul(lo[k, i], th[k], flag), 30)
+            _chk(t, flag)
+        th[i] = t
+    if flag[0]:
+        return 0
+    return e_r
+
+
+@njit(cache=True)
+def _isqrt(x):
+    res = 0
+    bit = 1 << 62
+    rem = x
+    for _i in range(32):
+        trial = res + bit
+        res >>= 1
+        if rem >= trial:
+            rem -= trial
+            res += bit
+        bit >>= 2
+    return res
+
+
+@njit(cache=True)
+def _solve_nb(ax, rr, ry, cnt2, cnt4, vms, sat, cs, flag):
+    """DamperEstimator._solve on copies; stores them only when no fallback was flagged.
+    cs: forget_shift ridge period period_recip_q23 conf_data_q30 conf_spread_q30
+    h_ema_shift conf_ticks_full, then per corner health_gain ms_gain ms_floor ms_worn_ref."""
+    kf = cs[0]
+    ridge = cs[1]
+    period = cs[2]
+    cl = 2 * ax
+    cr = cl + 1
+    flag[0] = 0
+    rrf = rr[ax].copy()
+    ryf = ry[ax].copy()
+    c4 = cnt4.copy()
+    st = sat.copy()
+    for t in range(rrf.shape[0]):
+        v = rrf[t]
+        rrf[t] = v - _rsr(v, kf)
+    for i in range(ryf.shape[0]):
+        v = ryf[i]
+        ryf[i] = v - _rsr(v, kf)
+    n_new = cnt2[0, ax]
+    for c in (cl, cr):
+        f_q15 = (c4[1, c] * cs[3]) >> 8
+        c4[1, c] = 0
+        c4[2, c] += (f_q15 - c4[2, c]) >> 3
+    for c in (cl, cr):
+        ms = vms[c]
+        c4[11, c] = _isqrt(ms if ms > 0 else 0)
+    if not (n_new == 0 or cnt2[2, ax] < period):
+        th = np.zeros(10, np.int64)
+        e = np.zeros(10, np.int64)
+        e_r = _solve_normal(rrf, ryf, ridge, st, cl, flag, th, e)
+        if flag[0]:
+            return
+        for side in range(2):
+            c = cl + side
+            ix = side
+            idd = 2 + side
+            if th[ix] <= 0:
+                continue
+            ratio = _ratio_q16(th[idd], th[ix], e[ix] - e[idd], st, c)
+            hq = (ratio * cs[8 + c] + (1 << 16)) >> 17
+            hq = 0 if hq < 0 else (65535 if hq > 65535 else hq)
+            ms_q4 = _ratio_q16(cs[12 + c], th[ix], 30 + e[ix] - e_r - 28, st, c)
+            ms_kg = (ms_q4 + 8) >> 4 if ms_q4 > 0 else 0
+            ms_kg = ms_kg if ms_kg < 0x7FFF else 0x7FFF
+            c4[8, c] = ms_kg
+            h_raw = hq
+            floor = cs[16 + c]
+            if 0 < ms_kg < floor:
+                fq = _div_sat32(floor, ms_kg, 15, st, c, False)
+                hq = (hq * fq + (1 << 14)) >> 15
+                hq = 65535 if hq > 65535 else hq
+            hw = h_raw
+            ref = cs[20 + c]
+            if 0 < ms_kg < ref:
+                fq = _div_sat32(ref, ms_kg, 15, st, c, False)
+                hw = (hw * fq + (1 << 14)) >> 15
+                hw = 65535 if hw > 65535 else hw
+            c4[3, c] = hq
+            if c4[7, c] == 0:
+                c4[9, c] = ms_kg
+            else:
+                c4[9, c] += (ms_kg - c4[9, c]) >> 3
+            if c4[7, c] == 0:
+                c4[4, c] = hq
+                c4[5, c] = hw
+            else:
+                ke = cs[6]
+                c4[5, c] += (hw - c4[5, c]) >> ke
+                c4[4, c] += (hq - c4[4, c]) >> ke
+                dev = hq - c4[4, c]
+                dev = -dev if dev < 0 else dev
+                c4[6, c] += (dev - c4[6, c]) >> 3
+            if c4[7, c] < 0x7FFF:
+                c4[7, c] += 1
+            vt = cnt2[2, ax]
+            vt = vt if vt < cs[7] else cs[7]
+            data_q15 = (vt * cs[4]) >> 15
+            sp = (c4[6, c] * cs[5]) >> 15
+            sp_q15 = 32768 - sp if sp < 32768 else 0
+            c4[10, c] = (data_q15 * sp_q15 * 200) >> 30
+    rr[ax, :] = rrf
+    ry[ax, :] = ryf
+    cnt2[0, ax] = 0
+    cnt4[:, :] = c4
+    sat[:] = st
+
+
+@njit(cache=True)
+def _kernel(k, phase, t_end, body_in, wheel_in, ok_in,
+            ci, cal_rem, co, sc, ps, sens, xs, cs, flag,
+            xc, lpx, xh, vdc, vhp, vhat, vms, bpr, bpf, lpr, lpf, bpy, lpy, rr, ry,
+            cnt2, cnt4, sat, status, deb, failed, healing, aging, dcfg, chan, frm,
+            o_state, o_health, o_conf, o_sat, o_vrel, o_dtc, o_amber):
+    """Step ticks k..t_end-1, starting inside tick k at `phase` (0 = start, 1 = after axle 0,
+    2 = after axle 1). Returns (tick, axle) when an axle solve needs the streaming Python
+    code (the caller runs it and resumes at phase axle + 1), (t_end, -1) when done."""
+    (bp_shift, ins, lp_shift, vsh_final, gear_ticks, rx, rd, rf, ra, lim, fric_gain,
+     period, warmup, holdoff_t, stop_holdoff_t, load_gate_min, stop_margin, clipw, clipb,
+     vrel_min, vrel_shift, vrel_gain, worn, okq, conf_min, rough_hold_t, rough_stop_frac,
+     ms_min, ms_max, need_complete) = (
+        ci[0], ci[1], ci[2], ci[3], ci[4], ci[5], ci[6], ci[7], ci[8], ci[9], ci[10],
+        ci[11], ci[12], ci[13], ci[14], ci[15], ci[16], ci[17], ci[18], ci[19], ci[20],
+        ci[21], ci[22], ci[23], ci[24], ci[25], ci[26], ci[27], ci[28], ci[29])
+    (lost_ticks, e2e_window, e2e_max_invalid, stuck_ticks, sat_level, level_log2,
+     level_tol) = (ps[0], ps[1], ps[2], ps[3], ps[4], ps[5], ps[6])
+    kb = bp_shift
+    half = 1 << (kb - 1)
+    nrem = ci[30]
+    phi = np.empty(10, np.int64)
+    # cnt2 rows: n_acc, holdoff, valid_ticks; cnt4 rows: rough_hold, stop_ticks, stop_frac,
+    # health, h_ema, hw_ema, spread, n_est, ms_est, ms_gate, conf, vrel_rms, verdict, state,
+    # last_body, last_wheel; sc: ticks, vshift
+    # xs: scratch per corner rows: body, wheel, gate, stop, xr, dr, fr, ar
+    while k < t_end:
+        if phase == 0:
+            # ---- EcuCore.step: hold the last valid sample
+            for c in range(4):
+                if ok_in[k, c]:
+                    cnt4[14, c] = body_in[k, c]
+                    cnt4[15, c] = wheel_in[k, c]
+                xs[0, c] = cnt4[14, c]
+                xs[1, c] = cnt4[15, c]
+            # ---- PlausibilityBank.step (raw inputs); chan rows per corner*2+ch:
+            # last_raw, run, level_sum, level_count; frm per corner: missing, e2e_ticks, inv
+            for c in range(4):
+                if ok_in[k, c]:
+                    for ch in range(2):
+                        raw = body_in[k, c] if ch == 0 else wheel_in[k, c]
+                        r = c * 2 + ch
+                        if raw == chan[r, 0]:
+                            if chan[r, 1] < 0xFFFF:
+                                chan[r, 1] += 1
+                        else:
+                            chan[r, 1] = 0
+                            chan[r, 0] = raw
+            moving = 0
+            for c in range(4):
+                if ok_in[k, c]:
+                    for ch in range(2):
+                        if not (chan[c * 2 + ch, 1] + 1 >= stuck_ticks):
+                            moving += 1
+            for c in range(4):
+                okc = ok_in[k, c]
+                if okc:
+                    frm[c, 0] = 0
+                    lost = 1
+                else:
+                    if frm[c, 0] < 0xFFFF:
+                        frm[c, 0] += 1
+                    lost = 2 if frm[c, 0] >= lost_ticks else 0
+                frm[c, 1] += 1
+                if not okc:
+                    frm[c, 2] += 1
+                e2e = 0
+                if frm[c, 1] >= e2e_window:
+                    if frm[c, 2] < frm[c, 1]:
+                        e2e = 2 if frm[c, 2] > e2e_max_invalid else 1
+                    frm[c, 1] = 0
+                    frm[c, 2] = 0
+                sens[c, 0] = lost
+                sens[c, 1] = e2e
+                if not okc:
+                    for j in range(2, 8):
+                        sens[c, j] = 0
+                    continue
+                for ch in range(2):
+                    raw = body_in[k, c] if ch == 0 else wheel_in[k, c]
+                    r = c * 2 + ch
+                    if chan[r, 1] + 1 >= stuck_ticks:
+                        stk = 2 if moving > 0 else 0
+                    else:
+                        stk = 1
+                    sens[c, 2 + 3 * ch] = stk
+                    sens[c, 3 + 3 * ch] = 2 if (raw >= sat_level or raw <= -sat_level) else 1
+                    chan[r, 2] += raw
+                    chan[r, 3] += 1
+                    lv = 0
+                    if chan[r, 3] >= (1 << level_log2):
+                        mean = (chan[r, 2] + (1 << (level_log2 - 1))) >> level_log2
+                        chan[r, 2] = 0
+                        chan[r, 3] = 0
+                        dev = mean - 2048
+                        if dev < 0:
+                            dev = -dev
+                        lv = 2 if dev > level_tol else 1
+                    sens[c, 4 + 3 * ch] = lv
+            # ---- DamperEstimator.step: per corner
+            sc[0] += 1
+            ticks = sc[0]
+            if sc[1] < vsh_final and ticks % gear_ticks == 0:
+                sc[1] += 1
+                for c in range(4):
+                    v = vdc[c]
+                    if v > (S64_MAX >> 1):
+                        v = S64_MAX
+                        if sat[c] < 255:
+                            sat[c] += 1
+                    elif v < -(S64_MAX >> 1) - 1:
+                        v = -S64_MAX - 1
+                        if sat[c] < 255:
+                            sat[c] += 1
+                    else:
+                        v = v << 1
+                    vdc[c] = v
+            vk = sc[1]
+            vhalf = 1 << (vk - 1)
+            for c in range(4):
+                b = xs[0, c]
+                w = xs[1, c]
+                g = 0
+                if not ok_in[k, c]:
+                    g = 1
+                if w >= clipw or w <= -clipw or b >= clipb or b <= -clipb:
+                    g = 1
+                    cnt4[0, c] = rough_hold_t
+                elif cnt4[0, c]:
+                    cnt4[0, c] -= 1
+                xs[2, c] = g
+                a = (w - b) << ins
+                st0 = xc[c, 0]
+                y1 = st0 - ((st0 + half) >> kb) + a - xc[c, 1]
+                xc[c, 1] = a
+                y2 = xc[c, 2] - ((xc[c, 2] + half) >> kb) + y1 - xc[c, 3]
+                xc[c, 3] = y1
+                i1 = xc[c, 4] - ((xc[c, 4] + half) >> kb) + y2
+                i2 = xc[c, 5] - ((xc[c, 5] + half) >> kb) + i1
+                y1 = _sat32(y1, sat, c)
+                y2 = _sat32(y2, sat, c)
+                i1 = _sat32(i1, sat, c)
+                i2 = _sat32(i2, sat, c)
+                xc[c, 0] = y1
+                xc[c, 2] = y2
+                xc[c, 4] = i1
+                xc[c, 5] = i2
+                x0 = _biquad(i2, lpx[c], co, lp_shift, sat, c)
+                x1 = xh[c, 0]
+                x2 = xh[c, 1]
+                xh[c, 1] = x1
+                xh[c, 0] = x0
+                xs[4, c] = x1
+                vrc = (x0 - x2) >> 1
+                xs[7, c] = x0 - 2 * x1 + x2
+                dcacc = vdc[c]
+                dcacc = dcacc + a - ((dcacc + vhalf) >> vk)
+                vdc[c] = dcacc
+                ahp = a - ((dcacc + vhalf) >> vk)
+                v = vhat[c]
+                v = v - ((v + vhalf) >> vk) + ((ahp + vhp[c]) >> 1)
+                vhp[c] = ahp
+                v = _sat32(v, sat, c)
+                vhat[c] = v
+                ms = vms[c]
+                vms[c] = ms + ((v * v - ms) >> vrel_shift)
+                stat = 0
+                if cnt4[7, c] >= load_gate_min:
+                    dm = cnt4[9, c] - cal_rem[7, c]
+                    if dm > 0:
+                        stat = dm * cal_rem[8, c]
+                xs[3, c] = 0
+                if x0 + stat > cal_rem[9, c] - stop_margin:
+                    xs[3, c] = 1
+                    cnt4[1, c] += 1
+                if v >= 0:
+                    av = v
+                    vrow = 1
+                    srow = 3
+                else:
+                    av = -v
+                    vrow = 2
+                    srow = 4
+                j = 1
+                while j < nrem and cal_rem[0, j] <= av:
+                    j += 1
+                j -= 1
+                rv = cal_rem[vrow, j] + (((av - cal_rem[0, j]) * cal_rem[srow, j]) >> 16)
+                if v < 0:
+                    rv = -rv
+                rbp = _biquad(_hp4(bpr[c], rv, kb, half, sat, c), lpr[c], co, lp_shift, sat, c)
+                fv = (v * fric_gain) >> 16
+                if fv > 16384:
+                    fv = 16384
+                elif fv < -16384:
+                    fv = -16384
+                fbp = _biquad(_hp4(bpf[c], fv, kb, half, sat, c), lpf[c], co, lp_shift, sat, c)
+                xs[5, c] = vrc + rbp
+                xs[6, c] = fbp
+            ax0 = 0
+        else:
+            ax0 = phase
+        # ---- axles
+        ticks = sc[0]
+        for ax in range(ax0, 2):
+            if ax == 0:
+                cl, cr, ol, orr = 0, 1, 2, 3
+            else:
+                cl, cr, ol, orr = 2, 3, 0, 1
+            yb = ((xs[0, cl] + xs[0, cr]) << ins) >> 1
+            yv = _biquad(_hp4(bpy[ax], yb, kb, half, sat, cl), lpy[ax], co, lp_shift, sat, cl)
+            if xs[2, cl] or xs[2, cr]:
+                if cnt2[1, ax] < holdoff_t:
+                    cnt2[1, ax] = holdoff_t
+            elif xs[3, cl] or xs[3, cr]:
+                if cnt2[1, ax] < stop_holdoff_t:
+                    cnt2[1, ax] = stop_holdoff_t
+            if cnt2[1, ax] > 0:
+                cnt2[1, ax] -= 1
+            else:
+                phi[0] = xs[4, cl] >> rx
+                phi[1] = xs[4, cr] >> rx
+                phi[2] = xs[5, cl] >> rd
+                phi[3] = xs[5, cr] >> rd
+                phi[4] = xs[6, cl] >> rf
+                phi[5] = xs[6, cr] >> rf
+                phi[6] = xs[7, cl] >> ra
+                phi[7] = xs[7, cr] >> ra
+                phi[8] = (xs[4, ol] + xs[4, orr]) >> (rx + 1)
+                phi[9] = (xs[5, ol] + xs[5, orr]) >> (rd + 1)
+                for i in range(10):
+                    p = phi[i]
+                    if p > lim or p < -lim:
+                        phi[i] = lim if p > 0 else -lim
+                        if sat[cl] < 255:
+                            sat[cl] += 1
+                if yv > lim or yv < -lim:
+                    yv = lim if yv > 0 else -lim
+                    if sat[cl] < 255:
+                        sat[cl] += 1
+                t = 0
+                for i in range(10):
+                    p = phi[i]
+                    ry[ax, i] += p * yv
+                    for jj in range(i, 10):
+                        rr[ax, t] += p * phi[jj]
+                        t += 1
+                cnt2[0, ax] += 1
+                if cnt2[2, ax] < 0x7FFFFFFF:
+                    cnt2[2, ax] += 1
+            if ticks % period == ax * (period >> 1):
+                if ci[31]:  # python_solve: every window end through the streaming code
+                    return k, ax
+                _solve_nb(ax, rr, ry, cnt2, cnt4, vms, sat, cs, flag)
+                if flag[0]:  # leaves int64 somewhere: the caller runs the Python solve
+                    return k, ax
+        # ---- DamperEstimator._update_states
+        for c in range(4):
+            if ticks < warmup:
+                s = 0
+            elif cnt4[0, c] or cnt4[2, c] > rough_stop_frac:
+                s = 5
+            elif cnt4[7, c] and (cnt4[8, c] < ms_min or cnt4[8, c] > ms_max):
+                s = 7
+            elif cnt4[11, c] < vrel_min:
+                s = 4
+            elif cnt4[10, c] < conf_min:
+                s = 1
+            else:
+                h = cnt4[4, c]
+                vd = cnt4[12, c]
+                if h < worn and cnt4[5, c] < worn:
+                    vd = 3
+                elif h > okq:
+                    vd = 2
+                elif vd != 2 and vd != 3:
+                    vd = 2
+                elif vd == 3 and cnt4[5, c] > okq:
+                    vd = 2
+                cnt4[12, c] = vd
+                s = vd
+            cnt4[13, c] = s
+        # ---- EcuCore.step: window-end reports, DTC manager, outputs
+        window_end = ticks % period == 0
+        ign = 1
+        for c in range(4):
+            for kk in range(8):
+                r = sens[c, kk]
+                i = (kk + 1) * 4 + c
+                if r == 0 or (r == 1 and deb[i] == dcfg[i, 3] and not status[i] & 0x51):
+                    continue  # not complete, or passed again (no change: _report fast path)
+                _report(i, r, ign, status, deb, failed, healing, aging, dcfg)
+            if window_end and cnt4[7, c]:
+                ld = 2 if cnt4[13, c] == 7 else 1
+                _report(36 + c, ld, ign, status, deb, failed, healing, aging, dcfg)
+        if window_end:
+            for c in range(4):
+                s = cnt4[13, c]
+                dmp = 2 if s == 3 else (1 if s == 2 else 0)
+                if dmp and _damper_enabled(c, status, deb, need_complete):
+                    _report(c, dmp, ign, status, deb, failed, healing, aging, dcfg)
+        amber = False
+        for i in range(status.shape[0]):
+            o_dtc[k, i] = status[i]
+            if status[i] & 0x80:
+                amber = True
+        o_amber[k] = amber
+        for c in range(4):
+            s = cnt4[13, c]
+            if s != 7 and not _damper_enabled(c, status, deb, need_complete):
+                failing = False
+                for kind in range(1, 9):
+                    if status[kind * 4 + c] & 0x01:
+                        failing = True
+                if failing:
+                    s = 6
+            o_state[k, c] = s
+            h = cnt4[4, c]
+            o_health[k, c] = 0 if h < 0 else (0xFFFF if h > 0xFFFF else h)
+            o_conf[k, c] = cnt4[10, c]
+            o_sat[k, c] = sat[c]
+            vo = (cnt4[11, c] * vrel_gain) >> 16
+            o_vrel[k, c] = vo if vo < 0xFFFF else 0xFFFF
+        k += 1
+        phase = 0
+    return k, -1
+
+
+# --------------------------------------------------------------------------- driver
+_EST_SYNC4 = ((1, "stop_ticks"), (2, "stop_frac_q15"), (3, "health_q15"), (4, "h_ema_q15"),
+              (5, "hw_ema_q15"), (6, "spread_q15"), (7, "n_est"), (8, "ms_est_kg"),
+              (9, "ms_gate_kg"), (10, "conf_halfpct"), (11, "vrel_rms_q8v"))
+
+
+class BatchEcu:
+    """One ECU, as `EcuCore(calibration, dtc_snapshot)`, stepped a block of ticks at a time
+    (successive `run` calls continue seamlessly). `python_solve=True` runs every window-end
+    solve through the streaming `DamperEstimator._solve` (the kernel's fallback path).
+
+    Raises ValueError if the calibration breaks a 64-bit bound the kernel relies on."""
+
+    def __init__(self, calibration: Calibration,
+                 dtc_snapshot: tuple[int, ...] | None = None,
+                 python_solve: bool = False) -> None:
+        cal = calibration
+        # the reference objects: initial state, the window-end solve, operation cycles
+        core = EcuCore(cal, dtc_snapshot=dtc_snapshot)
+        self.core = core
+        est = core.estimator
+        self.cal = cal
+        co = np.array(cal.lp_stage_q31, dtype=np.int64)
+        shift = 31 - cal.lp_post_shift
+        if int(np.abs(co).sum()) * (1 << 31) + (1 << shift) >= 1 << 63:
+            raise ValueError("batch ECU: biquad accumulator bound exceeds int64")
+        if cal.reg_limit ** 2 * cal.solve_period_ticks * (1 << cal.forget_shift) * 2 >= 1 << 62:
+            raise ValueError("batch ECU: normal-equation sums could exceed int64")
+        if (1 << (cal.in_shift + 17)) << cal.vel_shift_final >= 1 << 60:
+            raise ValueError("batch ECU: velocity mean tracker could exceed int64")
+        if len(cal.rem_v_q8v) != len(cal.rem_comp_q8v) or N_REGRESSORS != 10:
+            raise ValueError("batch ECU: unsupported calibration layout")
+        self.co = co
+        self.cs = np.array([cal.forget_shift, cal.ridge_q30, cal.solve_period_ticks,
+                            est._period_recip_q23, est._conf_data_q30, est._conf_spread_q30,
+                            cal.h_ema_shift, cal.conf_ticks_full, *cal.health_gain_q16,
+                            *cal.ms_gain_q16, *cal.ms_floor_kg, *cal.ms_worn_ref_kg],
+                           dtype=np.int64)
+        self.flag = np.zeros(1, dtype=np.int64)
+        self.python_solves = 0  # window ends that needed the streaming (Python) solve
+        nrem = len(cal.rem_v_q8v)
+        pp = core.plausibility.params
+        if pp != PlausibilityParams():
+            raise ValueError("batch ECU: only the default plausibility parameters")
+        self.ps = np.array([pp.lost_ticks, pp.e2e_window_ticks, pp.e2e_max_invalid,
+                            pp.stuck_ticks, pp.sat_level_q4_11, pp.level_window_log2,
+                            pp.level_tol_q4_11], dtype=np.int64)
+        self.ci = np.array([
+            cal.bp_shift, cal.in_shift, shift, cal.vel_shift_final, cal.vel_gear_ticks,
+            cal.reg_shift_x, cal.reg_shift_d, cal.reg_shift_f, cal.reg_shift_a, cal.reg_limit,
+            cal.fric_gain_q16, cal.solve_period_ticks, cal.warmup_ticks, cal.holdoff_ticks,
+            cal.stop_holdoff_ticks, cal.load_gate_min_est, cal.stop_margin_q8x,
+            cal.wheel_clip_raw, cal.body_clip_raw, cal.vrel_min_q8v, cal.vrel_rms_shift,
+            cal.vrel_out_gain_q16, cal.worn_q15, cal.ok_q15, cal.conf_min_halfpct,
+            cal.rough_ticks_hold, cal.rough_stop_frac_q15, cal.ms_min_kg, cal.ms_max_kg,
+            1 if core.dtc.config.damper_requires_sensor_tests_complete else 0, nrem,
+            1 if python_solve else 0],
+            dtype=np.int64)
+        rem = np.zeros((10, max(nrem, 4)), dtype=np.int64)
+        rem[0, :nrem] = cal.rem_v_q8v
+        rem[1, :nrem] = cal.rem_comp_q8v
+        rem[2, :nrem] = cal.rem_reb_q8v
+        rem[3, :nrem] = cal.rem_slope_comp_q16
+        rem[4, :nrem] = cal.rem_slope_reb_q16
+        rem[7, :4] = cal.ms_design_kg
+        rem[8, :4] = cal.travel_per_kg_q8x
+        rem[9, :4] = cal.stop_gate_travel_q8x
+        self.rem = rem
+        kinds = core.dtc.config.kinds
+        dcfg = np.zeros((N_DTC, 10), dtype=np.int64)
+        for i, e in enumerate(DTC_TABLE):
+            d = kinds[e.kind].debounce
+            cy = kinds[e.kind].cycles
+            dcfg[i] = (d.inc_step, d.dec_step, d.fail_threshold, d.pass_threshold,
+                       int(d.jump_down), d.jump_down_value, int(d.jump_up), d.jump_up_value,
+                       cy.confirm_cycles, int(cy.warning_indicator))
+        self.dcfg = dcfg
+        z = np.zeros
+        i64 = np.int64
+        self.sc = np.array([est.ticks, est.vshift], dtype=i64)
+        self.sens = z((4, 8), i64)
+        self.xs = z((8, 4), i64)
+        self.xc = z((4, 6), i64)
+        self.lpx = z((4, 4), i64)
+        self.xh = z((4, 3), i64)
+        self.vdc = z(4, i64)
+        self.vhp = z(4, i64)
+        self.vhat = z(4, i64)
+        self.vms = z(4, i64)
+        self.bpr = z((4, 8), i64)
+        self.bpf = z((4, 8), i64)
+        self.lpr = z((4, 4), i64)
+        self.lpf = z((4, 4), i64)
+        self.bpy = z((2, 8), i64)
+        self.lpy = z((2, 4), i64)
+        self.rr = z((2, N_TRI), i64)
+        self.ry = z((2, N_REGRESSORS), i64)
+        self.cnt2 = np.array([est.n_acc, est.holdoff, est.valid_ticks], dtype=i64)
+        self.cnt4 = z((16, 4), i64)
+        for row, name in _EST_SYNC4:
+            self.cnt4[row] = getattr(est, name)
+        self.cnt4[12] = est.verdict
+        self.cnt4[13] = est.state
+        self.cnt4[14] = core._last_body
+        self.cnt4[15] = core._last_wheel
+        self.sat = np.array([s.count for s in est.sat], dtype=i64)
+        self.chan = z((8, 4), i64)
+        self.frm = z((4, 3), i64)
+        self._dtc_from_manager(core.dtc)
+
+    @classmethod
+    def from_core(cls, core: EcuCore) -> BatchEcu:
+        """A batch ECU in the state of `core`, which must not have stepped yet (its
+        calibration and DTC memory are copied; `core` itself is left as it is)."""
+        if not isinstance(core, EcuCore) or core.estimator.ticks != 0:
+            raise ValueError("BatchEcu.from_core needs an EcuCore that has not stepped yet")
+        ecu = cls(core.cal)
+        m = core.dtc
+        if m.config != ecu.core.dtc.config or core.plausibility.params != PlausibilityParams():
+            raise ValueError("BatchEcu.from_core: only the default DTC and plausibility "
+                             "configuration")
+        ecu._dtc_from_manager(m)
+        return ecu
+
+    def dtc_snapshot(self) -> tuple[int, ...]:
+        """`EcuCore.dtc_snapshot` of the current state."""
+        self._dtc_to_manager()
+        return self.core.dtc.snapshot()
+
+    # -- shared streaming code on the batch state ----------------------------------------
+    def _dtc_from_manager(self, m: DtcManager) -> None:
+        self.ign = m.ignition_on
+        self.status = np.array(m.status_u8, dtype=np.int64)
+        self.deb = np.array(m.debounce_s16, dtype=np.int64)
+        self.failed = np.array(m.failed_cycles_u8, dtype=np.int64)
+        self.healing = np.array(m.healing_cycles_u8, dtype=np.int64)
+        self.aging = np.array(m.aging_cycles_u8, dtype=np.int64)
+
+    def start_operation_cycle(self) -> None:
+        """`EcuCore.start_operation_cycle`, by the streaming DtcManager on this state."""
+        self._dtc_to_manager()
+        self.core.dtc.start_operation_cycle()
+        self._dtc_from_manager(self.core.dtc)
+
+    def _dtc_to_manager(self) -> None:
+        m = self.core.dtc
+        m.status_u8 = [int(v) for v in self.status]
+        m.debounce_s16 = [int(v) for v in self.deb]
+        m.failed_cycles_u8 = [int(v) for v in self.failed]
+        m.healing_cycles_u8 = [int(v) for v in self.healing]
+        m.aging_cycles_u8 = [int(v) for v in self.aging]
+        m.ignition_on = bool(self.ign)
+
+    def _solve(self, ax: int) -> None:
+        """`DamperEstimator._solve` (the streaming code) on this state."""
+        est: DamperEstimator = self.core.estimator
+        est.rr[ax] = [int(v) for v in self.rr[ax]]
+        est.ry[ax] = [int(v) for v in self.ry[ax]]
+        est.n_acc = [int(v) for v in self.cnt2[0]]
+        est.valid_ticks = [int(v) for v in self.cnt2[2]]
+        est.vms = [int(v) for v in self.vms]
+        for row, name in _EST_SYNC4:
+            setattr(est, name, [int(v) for v in self.cnt4[row]])
+        for c in range(N_CORNERS):
+            est.sat[c].count_u16 = int(self.sat[c])
+        est._solve(ax)
+        self.rr[ax] = est.rr[ax]
+        self.ry[ax] = est.ry[ax]
+        self.cnt2[0] = est.n_acc
+        for row, name in _EST_SYNC4:
+            self.cnt4[row] = getattr(est, name)
+        self.sat[:] = [s.count for s in est.sat]
+
+    # -- stepping ------------------------------------------------------------------------
+    def run(self, body_q4_11: np.ndarray, wheel_q4_11: np.ndarray,
+            sample_ok: np.ndarray | None = None,
+            cycle_start_after: tuple[int, ...] = ()) -> BatchOutput:
+        """Step T ticks: `body_q4_11`, `wheel_q4_11` (T, 4) int16 counts, `sample_ok` (T, 4)
+        bool (default all True). `cycle_start_after`: ticks (block-relative) after whose
+        step an operation cycle starts (as `EcuCore.start_operation_cycle`)."""
+        body = _counts(body_q4_11, "body_q4_11")
+        wheel = _counts(wheel_q4_11, "wheel_q4_11")
+        n = body.shape[0]
+        if wheel.shape[0] != n:
+            raise ValueError(f"wheel_q4_11 has {wheel.shape[0]} ticks, body_q4_11 {n}")
+        if sample_ok is None:
+            ok = np.ones((n, 4), dtype=np.bool_)
+        else:
+            ok = np.asarray(sample_ok)
+            if ok.shape != (n, 4) or ok.dtype != np.bool_:
+                raise ValueError(f"sample_ok must be a ({n}, 4) bool array, got {ok.shape} "
+                                 f"{ok.dtype}")
+        z4 = [np.zeros((n, 4), dtype=np.int64) for _ in range(5)]
+        out = BatchOutput(z4[0], z4[1], z4[2], z4[3], z4[4],
+                          np.zeros((n, N_DTC), dtype=np.int64), np.zeros(n, dtype=np.bool_))
+        k = 0
+        for stop in sorted({int(t) + 1 for t in cycle_start_after if 0 <= t < n}) + [n]:
+            phase = 0
+            while True:
+                k, ax = self._call(k, phase, stop, body, wheel, ok, out)
+                if ax < 0:
+                    break
+                self._solve(ax)
+                self.python_solves += 1
+                phase = ax + 1
+            if stop - 1 in cycle_start_after:
+                self.start_operation_cycle()
+        return out
+
+    def _call(self, k: int, phase: int, stop: int, body: np.ndarray, wheel: np.ndarray,
+              ok: np.ndarray, o: BatchOutput) -> tuple[int, int]:
+        if not self.ign:
+            raise ValueError("batch ECU: ignition off is not supported")
+        return _kernel(k, phase, stop, body, wheel, ok, self.ci, self.rem, self.co, self.sc,
+                       self.ps, self.sens, self.xs, self.cs, self.flag, self.xc, self.lpx,
+                       self.xh, self.vdc, self.vhp, self.vhat, self.vms, self.bpr, self.bpf,
+                       self.lpr, self.lpf,
+                       self.bpy, self.lpy, self.rr, self.ry, self.cnt2, self.cnt4, self.sat,
+                       self.status, self.deb, self.failed, self.healing, self.aging,
+                       self.dcfg, self.chan, self.frm, o.state, o.health_q15,
+                       o.confidence_halfpct, o.saturation_count, o.vrel_rms_q6_mmps,
+                       o.dtc_status, o.amber_lamp)
+
+
+def _counts(a: np.ndarray, name: str) -> np.ndarray:
+    arr = np.asarray(a)
+    if arr.ndim != 2 or arr.shape[1] != 4:
+        raise ValueError(f"{name} must be a (T, 4) array, got shape {arr.shape}")
+    if arr.dtype.kind not in "iu" or (arr.size and (arr.min() < -32768 or arr.max() > 32767)):
+        raise ValueError(f"{name} must hold int16 counts")
+    return np.ascontiguousarray(arr, dtype=np.int64)
+
+
+def run_batch(calibration: Calibration, body_q4_11: np.ndarray, wheel_q4_11: np.ndarray,
+              sample_ok: np.ndarray | None = None,
+              cycle_start_after: tuple[int, ...] = (0,)) -> list[BatchOutput]:
+    """R runs at once: `body_q4_11`, `wheel_q4_11` (R, T, 4), `sample_ok` (R, T, 4) or None.
+    Each run is a fresh ECU; by default an operation cycle starts after tick 0 (as the
+    first OPERATION_CYCLE frame does in `tools.evaluation.ecurun.run_ecu`)."""
+    b = np.asarray(body_q4_11)
+    w = np.asarray(wheel_q4_11)
+    if b.ndim != 3 or b.shape != w.shape:
+        raise ValueError(f"body and wheel counts must be (R, T, 4) alike, got {b.shape}, "
+                         f"{w.shape}")
+    outs = []
+    for r in range(b.shape[0]):
+        okr = None if sample_ok is None else np.asarray(sample_ok)[r]
+        outs.append(BatchEcu(calibration).run(b[r], w[r], okr, cycle_start_after))
+    return outs
