@@ -292,7 +292,8 @@ def run_one(spec: RunSpec, suite: str = "quick", run_ecu: RunEcu | None = None,
     view = ecu_view(spec, result)
     t0 = time.perf_counter()
     if run_ecu is None:
-        trace = streaming_ecu(view, core=default_core(calibration))
+        # the batch form: bit-identical to the streaming core (tests/test_ecu_batch.py)
+        trace = streaming_ecu(view, core=default_core(calibration), batch=True)
     else:
         trace = run_ecu(view)
     t_ecu = time.perf_counter() - t0

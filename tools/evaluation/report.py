@@ -12,10 +12,10 @@ import numpy as np
 
 from tools.evaluation import indicators, metrics
 
-ECU_FORM_NOTE = ("ECU: the streaming `EcuCore` (ecu/core/pipeline.py), fed per tick exactly what "
-                 "the live node feeds it, one run per worker process; the bit-identical batch "
-                 "form of the ECU does not exist yet (`tools.evaluation.ecurun.run_ecu` is the "
-                 "swap-in point).")
+ECU_FORM_NOTE = ("ECU: the batch form `ecu.batch.BatchEcu` (a numba kernel proven bit-identical to "
+                 "the streaming `EcuCore` of ecu/core/pipeline.py by tests/test_ecu_batch.py), "
+                 "fed per tick exactly what the live node feeds the streaming core; one run "
+                 "per worker process.")
 METHOD = [
     "## Method", "",
     "- Runs (`tools/evaluation/campaign.py`): Monte Carlo draws, each from its own seed "
