@@ -46,6 +46,17 @@ _S64_HI = (1 << 63) - 1
 _S64_LO = -(1 << 63)
 
 
+def _raise_to_load(h_q15: int, load_kg: int, ms_kg: int) -> int:
+    """Health rescaled as if the corner carried `load_kg` when the load estimate `ms_kg` is
+    lighter: h * load_kg / ms_kg (Q15 factor, rounded), else h unchanged. Once a second,
+    off the sample path; the result saturates to u16 (unsigned Q1.15)."""
+    if not 0 < ms_kg < load_kg:
+        return h_q15
+    f_q15 = div_sat(load_kg, ms_kg, 15, 32)
+    h_q15 = (h_q15 * f_q15 + (1 << 14)) >> 15
+    return 65535 if h_q15 > 65535 else h_q15
+
+
 def _hp4(st: list[int], x: int, k: int, half: int, sat: SatCounter) -> int:
     """Four cascaded HP1 stages ``y = y - (y >> k) + x - x_prev`` (rounded shift), int32.
 
@@ -330,18 +341,8 @@ class DamperEstimator:
             # The WORN decision uses a stronger rescaling (to ms_worn_ref_kg): a corner
             # judged worn must be worn even at that load, so a heavy, stiffened corner
             # can read low but never "service damper" (a false alarm is worse than none).
-            h_raw = hq
-            floor = cal.ms_floor_kg[c]
-            if 0 < ms_kg < floor:
-                f_q15 = div_sat(floor, ms_kg, 15, 32)
-                hq = (hq * f_q15 + (1 << 14)) >> 15
-                hq = 65535 if hq > 65535 else hq
-            hw = h_raw
-            ref = cal.ms_worn_ref_kg[c]
-            if 0 < ms_kg < ref:
-                f_q15 = div_sat(ref, ms_kg, 15, 32)
-                hw = (hw * f_q15 + (1 << 14)) >> 15
-                hw = 65535 if hw > 65535 else hw
+            hw = _raise_to_load(hq, cal.ms_worn_ref_kg[c], ms_kg)
+            hq = _raise_to_load(hq, cal.ms_floor_kg[c], ms_kg)
             self.health_q15[c] = hq
             if self.n_est[c] == 0:
                 self.ms_gate_kg[c] = ms_kg
