@@ -140,14 +140,15 @@ def _report(i, r, ign, status, deb, failed, healing, aging, dcfg):
 
 @njit(cache=True, inline="always")
 def _damper_enabled(c, status, deb, need_complete):
-    for kind in range(1, 10):  # SENSOR_KINDS + LOAD
+    for kind in range(1, 9):  # SENSOR_KINDS
         i = kind * 4 + c
         st = status[i]
         if st & 0x03 or deb[i] > 0:
             return False
         if need_complete and st & 0x40:
             return False
-    return True
+    i = 9 * 4 + c  # LOAD: only while failing now
+    return not (status[i] & 0x01 or deb[i] > 0)
 
 
 # --------------------------------------------------------------------------- window end
@@ -781,7 +782,7 @@ def _kernel(k, phase, t_end, body_in, wheel_in, ok_in,
                 s = 0
             elif cnt4[0, c] or cnt4[2, c] > rough_stop_frac:
                 s = 5
-            elif cnt4[7, c] and (cnt4[8, c] < ms_min or cnt4[8, c] > ms_max):
+            elif cnt4[7, c] and (cnt4[8, c] < cal_rem[5, c] or cnt4[8, c] > cal_rem[6, c]):
                 s = 7
             elif cnt4[11, c] < vrel_min:
                 s = 4
@@ -901,7 +902,7 @@ class BatchEcu:
             cal.stop_holdoff_ticks, cal.load_gate_min_est, cal.stop_margin_q8x,
             cal.wheel_clip_raw, cal.body_clip_raw, cal.vrel_min_q8v, cal.vrel_rms_shift,
             cal.vrel_out_gain_q16, cal.worn_q15, cal.ok_q15, cal.conf_min_halfpct,
-            cal.rough_ticks_hold, cal.rough_stop_frac_q15, cal.ms_min_kg, cal.ms_max_kg,
+            cal.rough_ticks_hold, cal.rough_stop_frac_q15, 0, 0,  # (per-corner ms limits: rem)
             1 if core.dtc.config.damper_requires_sensor_tests_complete else 0, nrem,
             1 if python_solve else 0],
             dtype=np.int64)
@@ -911,6 +912,8 @@ class BatchEcu:
         rem[2, :nrem] = cal.rem_reb_q8v
         rem[3, :nrem] = cal.rem_slope_comp_q16
         rem[4, :nrem] = cal.rem_slope_reb_q16
+        rem[5, :4] = cal.ms_min_kg
+        rem[6, :4] = cal.ms_max_kg
         rem[7, :4] = cal.ms_design_kg
         rem[8, :4] = cal.travel_per_kg_q8x
         rem[9, :4] = cal.stop_gate_travel_q8x

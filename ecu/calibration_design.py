@@ -44,10 +44,14 @@ class VehicleData:
     # the WORN decision rescales h to at least this load (a light corner must look worn
     # even if it carried this much; trades coverage on light fronts for no false alarm).
     # Front 560 kg: at 540 a 620 kg front with 100 N friction (load read 540, h 0.79 for
-    # 0.9) was a false WORN; rears unchanged (no rear false alarm seen in the stress runs).
-    ms_worn_ref_kg: tuple[float, float, float, float] = (560.0, 560.0, 458.0, 458.0)
-    ms_min_kg: float = 430.0  # plausible sprung mass per corner, below: on the stop
-    ms_max_kg: float = 655.0  # above: static position within the stop margin
+    # 0.9) was a false WORN. Rear 490 kg: at 458 a 543 kg rear (read 484, h 0.85 for 0.95,
+    # its static position 24 mm down, near the stop) was a false WORN in the full suite.
+    ms_worn_ref_kg: tuple[float, float, float, float] = (560.0, 560.0, 490.0, 490.0)
+    # plausible sprung mass per corner (front 430-655 kg; rears scaled by the design
+    # masses, 480/566): below, the spring term is stiffer than the spring (on the stop);
+    # above, the static position is within the stop margin
+    ms_min_kg: tuple[float, float, float, float] = (430.0, 430.0, 365.0, 365.0)
+    ms_max_kg: tuple[float, float, float, float] = (655.0, 655.0, 555.0, 555.0)
     friction_v0_mps: float = 0.005
     lp_hz: float = 8.0  # low enough that the top-mount series compliance stays small
     bp_shift: int = 7  # HP1 corner ~ 0.25 Hz
@@ -145,8 +149,8 @@ def design(vd: VehicleData | None = None) -> Calibration:
         stop_margin_q8x=int(round(vd.stop_margin_m / M_PER_Q8X)),
         ms_floor_kg=tuple(int(round(m)) for m in vd.ms_floor_kg),  # type: ignore[arg-type]
         ms_worn_ref_kg=tuple(int(round(m)) for m in vd.ms_worn_ref_kg),  # type: ignore[arg-type]
-        ms_min_kg=int(round(vd.ms_min_kg)),
-        ms_max_kg=int(round(vd.ms_max_kg)),
+        ms_min_kg=tuple(int(round(m)) for m in vd.ms_min_kg),  # type: ignore[arg-type]
+        ms_max_kg=tuple(int(round(m)) for m in vd.ms_max_kg),  # type: ignore[arg-type]
         wheel_clip_raw=32000,
         body_clip_raw=32000,
         vrel_min_q8v=int(round(vd.vrel_min_mps / MPS_PER_Q8V)),

@@ -271,7 +271,7 @@ class FloatEstimator:
                 s = INIT
             elif rough_hold[c] or stop_frac[c] > cal.rough_stop_frac_q15 / 32768.0:
                 s = ROAD_TOO_ROUGH
-            elif n_est[c] and not cal.ms_min_kg <= ms_est[c] <= cal.ms_max_kg:
+            elif n_est[c] and not cal.ms_min_kg[c] <= ms_est[c] <= cal.ms_max_kg[c]:
                 s = NO_VERDICT_LOAD
             elif vrms[c] < cal.vrel_min_q8v:
                 s = NOT_ENOUGH_EXCITATION

@@ -391,3 +391,20 @@ def test_documented_timeline_with_default_parameters() -> None:
         (0x20, -3, 0, 0, 0, 0),
         (0x50, 0, 0, 0, 0, 0),
     ]
+
+
+def test_load_out_of_range_inhibits_only_while_failing() -> None:
+    """A load estimate out of range (settling, a passenger getting out) stops the damper
+    test while it fails; once it passes again the test resumes in the same cycle, unlike a
+    sensor fault, which keeps the corner's damper test inhibited all cycle."""
+    m = DtcManager(_cfg(confirm=1))
+    m.start_operation_cycle()
+    for _ in range(3):
+        m.step(_damper(2, F), SENS_OK, (P, P, F, P))
+    assert m.status_of(DtcKind.LOAD, 2) & TF
+    assert m.status_of(DtcKind.DAMPER, 2) == 0x50 and not m.damper_enabled(2)
+    m.step(ALL_NC, SENS_OK, (P, P, P, P))  # jump down: passes at once
+    assert not m.status_of(DtcKind.LOAD, 2) & TF and m.damper_enabled(2)
+    for _ in range(5):
+        m.step(_damper(2, F), SENS_OK, (P,) * 4)
+    assert m.status_of(DtcKind.DAMPER, 2) & TF

@@ -61,8 +61,8 @@ class Calibration:
     stop_margin_q8x: int
     ms_floor_kg: tuple[int, int, int, int]  # lightest plausible load: below, h is rescaled
     ms_worn_ref_kg: tuple[int, int, int, int]  # WORN must hold with h rescaled to this load
-    ms_min_kg: int  # below: the spring term is stiffer than the spring (on the stop)
-    ms_max_kg: int  # above: static position too close to the stop
+    ms_min_kg: tuple[int, int, int, int]  # below: spring term stiffer than the spring (stop)
+    ms_max_kg: tuple[int, int, int, int]  # above: static position too close to the stop
     # Gating and verdicts.
     wheel_clip_raw: int  # |wheel counts| >= this: road too rough (sensor full scale)
     body_clip_raw: int
@@ -102,15 +102,16 @@ class Calibration:
             if len(getattr(self, name)) != n:
                 raise ValueError(f"calibration {name} needs {n} entries")
         for name in ("health_gain_q16", "ms_design_kg", "ms_gain_q16", "travel_per_kg_q8x",
-                     "stop_gate_travel_q8x", "ms_floor_kg", "ms_worn_ref_kg"):
+                     "stop_gate_travel_q8x", "ms_floor_kg", "ms_worn_ref_kg", "ms_min_kg",
+                     "ms_max_kg"):
             if len(getattr(self, name)) != N_CORNERS:
                 raise ValueError(f"calibration {name} needs 4 entries (FL FR RL RR)")
         if not 0 < self.ok_q15 < 65536 or not 0 < self.worn_q15 <= self.ok_q15:
             raise ValueError("calibration needs 0 < worn_q15 <= ok_q15")
         if self.solve_period_ticks < 2 or self.solve_period_ticks % 2:
             raise ValueError("calibration solve_period_ticks must be even and >= 2")
-        for name in ("ms_floor_kg", "ms_worn_ref_kg"):
+        for name in ("ms_floor_kg", "ms_worn_ref_kg", "ms_min_kg", "ms_max_kg"):
             if any(not 1 <= m <= 0x7FFF for m in getattr(self, name)):
                 raise ValueError(f"calibration {name} must be 1..32767 kg")
-        if self.ms_min_kg >= self.ms_max_kg:
-            raise ValueError("calibration needs ms_min_kg < ms_max_kg")
+        if any(lo >= hi for lo, hi in zip(self.ms_min_kg, self.ms_max_kg, strict=True)):
+            raise ValueError("calibration needs ms_min_kg < ms_max_kg at every corner")

@@ -320,18 +320,22 @@ class DtcManager:
 
     # -- monitor results --------------------------------------------------------------
     def damper_enabled(self, corner: int) -> bool:
-        """Enable condition of a corner's damper test: its sensor and load tests are
-        not failing (no testFailed, no failure this cycle, no pre-failed counter) and, if
-        configured, have completed this cycle."""
+        """Enable condition of a corner's damper test: its sensor tests are not failing (no
+        testFailed, no failure this cycle, no pre-failed counter) and, if configured, have
+        completed this cycle; its load test is not failing now (testFailed or pre-failed
+        counter). A load estimate out of range is a condition of the moment (the estimate
+        settling, a passenger getting out), not a suspect part: once it passes again the
+        damper test resumes, where a sensor that failed once stays suspect all cycle."""
         need_complete = self.config.damper_requires_sensor_tests_complete
-        for kind in SENSOR_KINDS + (DtcKind.LOAD,):
+        for kind in SENSOR_KINDS:
             i = int(kind) * N_CORNERS + corner
             st = self.status_u8[i]
             if st & (TF | TFTOC) or self.debounce_s16[i] > 0:
                 return False
             if need_complete and st & TNCTOC:
                 return False
-        return True
+        i = int(DtcKind.LOAD) * N_CORNERS + corner
+        return not (self.status_u8[i] & TF or self.debounce_s16[i] > 0)
 
     def step(
         self,

@@ -377,8 +377,8 @@ class DamperEstimator:
                 # clipped sensors, or the stop is reached so often that the spring-damper
                 # model does not hold: no verdict rather than a wrong one
                 s = ROAD_TOO_ROUGH
-            elif self.n_est[c] and (self.ms_est_kg[c] < cal.ms_min_kg
-                                    or self.ms_est_kg[c] > cal.ms_max_kg):
+            elif self.n_est[c] and (self.ms_est_kg[c] < cal.ms_min_kg[c]
+                                    or self.ms_est_kg[c] > cal.ms_max_kg[c]):
                 s = NO_VERDICT_LOAD
             elif self.vrel_rms_q8v[c] < cal.vrel_min_q8v:
                 s = NOT_ENOUGH_EXCITATION

@@ -20,6 +20,7 @@ import numpy as np
 
 from dbc import CORNERS
 from plant.output_errors import apply_output_errors
+from plant.params import FRONT_CORNER, REAR_CORNER
 from plant.output_errors import perturb_counts as perturb_counts  # re-export
 
 SUITES = ("quick", "full")
@@ -27,6 +28,7 @@ SUITE_SEED = {"quick": 8608, "full": 1990}
 HEALTH_LEVELS = (1.0, 0.95, 0.9, 0.85, 0.8, 0.75, 0.7, 0.6, 0.5)
 HEALTHY_LEVELS = (1.0, 0.95, 0.9)
 ROAD_CLASSES = ("A", "B", "C", "D", "E")
+REAR_LOAD_SCALE = REAR_CORNER.ms_kg / FRONT_CORNER.ms_kg  # rear loads relative to design
 
 
 @dataclass(frozen=True)
@@ -212,7 +214,10 @@ def _monte_carlo(suite: str, index: int, cfg: SuiteConfig, quick: bool) -> RunSp
         health=QUICK_HEALTH[index % len(QUICK_HEALTH)] if quick else _draw_health(rng),
         model="quarter" if rng.random() < 0.15 else "full",
         load_front_kg=float(np.round(rng.uniform(480.0, 700.0))),
-        load_rear_kg=float(np.round(rng.uniform(480.0, 700.0))),
+        # the load range is the thesis front corner's (480-700 kg about its 566 kg design);
+        # the rear corner (480 kg design, a softer spring) gets the same range relative to
+        # its design mass: 407-594 kg (700 kg on it would rest on its hard stop)
+        load_rear_kg=float(np.round(rng.uniform(480.0, 700.0) * REAR_LOAD_SCALE)),
         tyre_scale=float(np.round(rng.uniform(0.85, 1.15), 3)),
         spring_scale_front=float(np.round(rng.uniform(0.95, 1.05), 3)),
         spring_scale_rear=float(np.round(rng.uniform(0.95, 1.05), 3)),
@@ -240,7 +245,8 @@ def _nasty(suite: str, cfg: SuiteConfig, start: int) -> list[RunSpec]:
         ("motorway", dict(road_class="A", speed_profile="130",
                           duration_s=cfg.motorway_duration_s)),
         ("heavy-rough", dict(road_class="D", speed_profile="60", duration_s=d,
-                             load_front_kg=700.0, load_rear_kg=700.0)),
+                             load_front_kg=700.0,
+                             load_rear_kg=float(np.round(700.0 * REAR_LOAD_SCALE)))),
     ]
     out = []
     i = start
