@@ -154,3 +154,15 @@ def test_indicator_of_a_pure_10hz_relative_velocity() -> None:
     assert ind["vrel_10hz_rms_mps"] == pytest.approx(a / np.sqrt(2), rel=0.01)
     assert ind["zu_zs_rms_m"] == pytest.approx(a / (2 * np.pi * 10 * np.sqrt(2)), rel=1e-3)
     assert ind["au_as_ratio"] == pytest.approx(10.0, rel=1e-3)
+
+
+def test_stop_clearance_from_load_and_spring() -> None:
+    from tools.evaluation.metrics import stop_clearance_mm
+
+    # design load: the full 27 mm free travel; 700 kg on the 566 kg / 28 N/mm front:
+    # 134 kg * 9.80665 / 28 N/mm = 46.93 mm of sag, so it rests 19.93 mm into the bumper
+    assert stop_clearance_mm({"load_front_kg": None}, "FL") == 27.0
+    assert stop_clearance_mm({"load_front_kg": 700.0, "spring_scale_front": 1.0}, "FR") \
+        == -19.93
+    # rear: 480 kg / 26 N/mm design, 530 kg on a 5 % stiffer spring: 50*9.80665/27.3 = 17.96
+    assert stop_clearance_mm({"load_rear_kg": 530.0, "spring_scale_rear": 1.05}, "RL") == 9.04

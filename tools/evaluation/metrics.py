@@ -127,13 +127,33 @@ def speed_bin(spec: dict[str, Any]) -> str:
     return "20-60" if kph < 60 else "60-100" if kph < 100 else "100-140"
 
 
+NEAR_STOP_MM = 7.0  # static clearance to the jounce bumper below this: "near the stop"
+
+
+def stop_clearance_mm(spec: dict[str, Any], corner: str) -> float:
+    """Ground truth: the corner's static clearance to its jounce bumper (mm; negative =
+    resting on it, read off the spring alone), from the run's load and spring tolerance."""
+    from plant.params import FRONT_CORNER, REAR_CORNER, BumpstopParams
+
+    front = corner.startswith("F")
+    base = FRONT_CORNER if front else REAR_CORNER
+    load = spec.get("load_front_kg" if front else "load_rear_kg") or base.ms_kg
+    ks = base.ks_n_per_m * float(spec.get("spring_scale_front" if front
+                                          else "spring_scale_rear", 1.0) or 1.0)
+    sag_m = (load - base.ms_kg) * 9.80665 / ks
+    return round(1000.0 * (BumpstopParams().free_travel_m - sag_m), 2)
+
+
 def corner_rows(results: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
     """One flat row per corner of each run (run fields + corner metrics)."""
     rows = []
     for r in results:
         spec, m = r["spec"], r["metrics"]
         for cm in m["corners"]:
+            clearance = stop_clearance_mm(spec, cm["corner"])
             rows.append({**cm, "run_id": r["run_id"], "road_class": spec["road_class"],
+                         "stop_clearance_mm": clearance,
+                         "near_stop": clearance < NEAR_STOP_MM,
                          "speed_bin": speed_bin(spec), "tag": spec["tag"], "model": spec["model"],
                          "distance_km": m["distance_km"], "driving_s": m["driving_s"],
                          "duration_s": m["duration_s"], "command": r.get("command", "")})

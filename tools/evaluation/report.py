@@ -51,6 +51,8 @@ def build(results: Sequence[dict[str, Any]], meta: dict[str, Any]) -> dict[str, 
     err_speed = metrics.error_by(valid_rows, lambda r: r["speed_bin"])
     err_all = metrics.error_by(valid_rows, lambda r: "all")["all"]
     det = metrics.detection_target(rows)
+    det_free = metrics.detection_target([r for r in rows if not r["near_stop"]])
+    det_near = metrics.detection_target([r for r in rows if r["near_stop"]])
     fa = metrics.false_alarms(rows)
     healthy = [r for r in rows if r["health_true"] >= metrics.HEALTHY_MIN - 1e-9]
     worn = [r for r in rows if r["health_true"] <= metrics.WORN_MAX + 1e-9]
@@ -89,6 +91,9 @@ def build(results: Sequence[dict[str, Any]], meta: dict[str, Any]) -> dict[str, 
         "error_by_speed": err_speed,
         "detection_curve": metrics.detection_curve(rows),
         "detection_target": det,
+        "detection_by_stop_clearance": {
+            f"clearance >= {metrics.NEAR_STOP_MM:g} mm": det_free,
+            f"clearance < {metrics.NEAR_STOP_MM:g} mm": det_near},
         "false_alarms": fa,
         "confusion": metrics.confusion(rows),
         "no_verdict": metrics.no_verdict(rows),
@@ -182,6 +187,14 @@ def markdown(rep: dict[str, Any], figures: dict[str, str]) -> str:
                   v["distance_p50_km"], v["distance_p90_km"]]
                  for v in rep["detection_curve"].values()])
     L += [f"![detection]({figures['detection']})", ""]
+    if "detection_by_stop_clearance" in rep:
+        L += ["By the corner's static clearance to its jounce bumper (ground truth, from the "
+              "run's load and spring: a heavy corner near or on its bumpstop may get no "
+              "verdict, never a false one):", ""]
+        L += _table(["static clearance", "dampers h <= 0.75 (A-D)", "detected <= 10 km",
+                     "probability", "distance p50 (km)"],
+                    [[k, v["corners"], v["detected"], v["probability"], v["distance_p50_km"]]
+                     for k, v in rep["detection_by_stop_clearance"].items()])
     fa = rep["false_alarms"]
     L += ["## False alarms (true health >= 0.9)", "",
           f"{fa['false_dtcs']} false service-damper DTCs on {fa['healthy_corners']} healthy "
