@@ -1,21 +1,28 @@
 """Replay throughput against the floor any replay pays, and the one-hour projection.
 
     python benchmarks/bench_replay.py [--seconds 60] [--log FILE] [--repeat 3]
-                                      [--mypyc-dir DIR]
+                                      [--no-streaming] [--mypyc-dir DIR]
 
 - floor: python-can's `can.LogReader` over the log, decoding every frame the DBC knows with
   cantools (`Message.decode(data, scaling=False, decode_choices=False)`, what the ECU does).
 - read: `tools.replay.read_log` alone (python-can's reader plus bad-line bookkeeping).
-- replay: `tools.replay.replay_file`: the whole ECU (E2E checks, alignment, EcuCore, outputs).
-- split: the same replay with EcuCore.step timed (CPU time of this thread): the core's cost
-  per 200 Hz sample tick, and everything else per frame (reader, E2E, decode, alignment,
-  output encoding), which is what this repository can speed up outside the firmware core.
+- batch: `replay_file(..., engine="batch")`: the log read into arrays, E2E and signals
+  vectorised, the numba batch ECU (ecu.batch), the node's output frames (tools/replay/fast.py).
+- aligned: the batch engine on the same log with one ACCEL frame's CRC broken (candump logs
+  only), so it takes its general route: the node's E2E receivers and TickAligner in Python.
+- streaming: `replay_file(..., engine="streaming")`: every frame through EcuNode and the pure
+  Python EcuCore (the reference). The two must send bit-identical frames (sha256 compared).
+- split: the streaming replay with EcuCore.step timed (CPU time of this thread): the core's
+  cost per 200 Hz sample tick, and everything else per frame.
 - with `--mypyc-dir DIR`: ecu/core compiled by mypyc into DIR (built there on first use, the
-  same source files), replayed again; the ECU's output frames must be bit-identical.
+  same source files), streaming replay again; output frames must be bit-identical.
 
 The log is `--log FILE` or `--seconds` of 4-corner plant frames (plant.frames encoder) from
 seeded band-limited random accelerations (the ECU's work per tick is bounded and does not
-depend on the values). One hour of 4-corner driving is 3600 * 860 input frames.
+depend on the values). One hour of 4-corner driving is 3600 * 860 input frames; the
+projection scales the measured rate (fixed costs such as loading the numba kernel are then
+counted per frame of the benchmark log: pass `--seconds 3600 --no-streaming` to time a real
+hour).
 """
 
 from __future__ import annotations
@@ -26,8 +33,10 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 from types import SimpleNamespace
+from typing import Any
 
 import can
 import numpy as np
@@ -60,7 +69,18 @@ def make_log(path: Path, seconds: float, seed: int = 1) -> int:
     return write_log(result, path)
 
 
-def best_of(repeat: int, fn) -> tuple[float, object]:  # noqa: ANN001
+def break_one_crc(text: str) -> str:
+    """The candump text with the CRC byte of its first ACCEL_FL frame inverted."""
+    lines = text.splitlines(keepends=True)
+    for k, line in enumerate(lines):
+        head, sep, data = line.rstrip("\n").partition(" 100#")
+        if sep:
+            lines[k] = f"{head}{sep}{int(data[:2], 16) ^ 0xFF:02X}{data[2:]}\n"
+            return "".join(lines)
+    raise ValueError("no ACCEL_FL frame in the log")
+
+
+def best_of(repeat: int, fn: Callable[[], Any]) -> tuple[float, Any]:
     best, out = float("inf"), None
     for _ in range(repeat):
         t0 = time.perf_counter()
@@ -78,7 +98,7 @@ def floor(path: Path) -> int:
     for msg in can.LogReader(path):
         m = by_id.get(msg.arbitration_id)
         if m is not None and not msg.is_error_frame:
-            m.decode(msg.data, decode_choices=False, scaling=False)
+            m.decode(msg.data, decode_choices=False, scaling=False)  # type: ignore[arg-type]
             n += 1
     return n
 
@@ -89,10 +109,12 @@ def read_only(path: Path) -> int:
     return sum(1 for _ in read_log(path))
 
 
-def replay(path: Path) -> tuple[int, str]:
+def replay(path: Path, engine: str = "streaming", aligned: bool = False) -> tuple[int, str]:
     from tools.replay import replay_file
 
-    r = replay_file(path, keep_outputs=True)
+    r = replay_file(path, keep_outputs=True, engine=engine)
+    assert r.engine == engine
+    assert engine != "batch" or (r.engine_reason is not None) == aligned, r.engine_reason
     digest = hashlib.sha256()
     for m in r.outputs:
         digest.update(m.arbitration_id.to_bytes(4, "little") + bytes(m.data))
@@ -128,7 +150,7 @@ def split(path: Path, repeat: int) -> tuple[float, float]:
     for _ in range(repeat):
         core = _TimedCore(build_core())
         t0 = time.thread_time()
-        r = replay_file(path, core=core)
+        r = replay_file(path, core=core, engine="streaming")
         total = time.thread_time() - t0
         if best is None or total < best[0]:
             best = (total, core.step_s, r.stats.frames_read, r.node["ticks"])
@@ -177,28 +199,60 @@ def main() -> None:
     ap.add_argument("--log", type=Path, help="benchmark this log instead")
     ap.add_argument("--repeat", type=int, default=3, help="best of N (default 3)")
     ap.add_argument("--mypyc-dir", type=Path, help="also replay with a mypyc build of ecu/core")
+    ap.add_argument("--no-streaming", action="store_true",
+                    help="skip the streaming engine (long logs)")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         path = args.log or Path(tmp) / "bench.log"
         if args.log is None:
+            t0 = time.perf_counter()
             make_log(path, args.seconds)
+            print(f"(log written in {time.perf_counter() - t0:.1f} s)")
+        broken = None
+        if path.suffix == ".log":
+            broken = Path(tmp) / "broken.log"
+            broken.write_text(break_one_crc(path.read_text()))
+        t0 = time.perf_counter()
+        n, digest_b = replay(path, "batch")  # first run: loads (or compiles) the numba kernel
+        t_cold = time.perf_counter() - t0
         # interleaved, best of N each: the machine is shared, load comes and goes
-        t_floor = t_read = t_replay = float("inf")
+        t_floor = t_read = t_batch = t_stream = t_aligned = float("inf")
+        digest = None
         for _ in range(args.repeat):
             t, n_floor = best_of(1, lambda: floor(path))
             t_floor = min(t_floor, t)
             t, n_read = best_of(1, lambda: read_only(path))
             t_read = min(t_read, t)
-            t, (n, digest) = best_of(1, lambda: replay(path))
-            t_replay = min(t_replay, t)
-        fps = n / t_replay
+            t, (n, digest_b) = best_of(1, lambda: replay(path, "batch"))
+            t_batch = min(t_batch, t)
+            if broken is not None:
+                t, _ = best_of(1, lambda: replay(broken, "batch", aligned=True))
+                t_aligned = min(t_aligned, t)
+            if not args.no_streaming:
+                t, (n, digest) = best_of(1, lambda: replay(path))
+                t_stream = min(t_stream, t)
         print(f"log: {path.name if args.log else f'{args.seconds:g} s synthetic'}, {n} frames")
         print(f"floor  (LogReader + cantools decode): {n_floor / t_floor:10.0f} frames/s")
         print(f"read   (tools.replay.read_log):       {n_read / t_read:10.0f} frames/s")
-        print(f"replay (pure Python ECU):             {fps:10.0f} frames/s, "
-              f"ratio to floor {t_replay / t_floor:.2f}, "
+        fps_b = n / t_batch
+        print(f"batch  (engine=batch, numba ECU):     {fps_b:10.0f} frames/s, "
+              f"ratio to floor {t_batch / t_floor:.2f}, "
+              f"1 h of 4-corner driving in {FRAMES_PER_HOUR / fps_b:.0f} s "
+              f"(first run {t_cold:.2f} s: {n / t_cold:.0f} frames/s)")
+        print(f"       outputs: {digest_b}")
+        if broken is not None:
+            fps_a = n / t_aligned
+            print(f"aligned (batch, general route):       {fps_a:10.0f} frames/s, "
+                  f"ratio to floor {t_aligned / t_floor:.2f}, "
+                  f"1 h in {FRAMES_PER_HOUR / fps_a:.0f} s")
+        if args.no_streaming:
+            return
+        fps = n / t_stream
+        print(f"stream (engine=streaming, Python ECU):{fps:10.0f} frames/s, "
+              f"ratio to floor {t_stream / t_floor:.2f}, "
               f"1 h of 4-corner driving in {FRAMES_PER_HOUR / fps:.0f} s")
-        print(f"       outputs: {digest}")
+        same = "bit-identical" if digest == digest_b else "DIFFERENT"
+        print(f"       outputs: {digest} (batch {same})")
         core_us, rest_us = split(path, args.repeat)
         print(f"split  (CPU time): EcuCore.step {core_us:.1f} us per tick "
               f"({core_us / 4:.1f} us per ACCEL frame); outside the core {rest_us:.1f} us "

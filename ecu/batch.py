@@ -75,6 +75,15 @@ def _biquad(x, st, co, shift, sat, c):
 
 
 @njit(cache=True, inline="always")
+def _bush(x, st, j, cs, sat, c):
+    """DamperEstimator._bush: the first-order Q30 section, state st[j] = x1, st[j+1] = y1."""
+    y = _sat32((cs[24] * x + cs[25] * st[j] + cs[26] * st[j + 1] + (1 << 29)) >> 30, sat, c)
+    st[j] = x
+    st[j + 1] = y
+    return y
+
+
+@njit(cache=True, inline="always")
 def _hp4(st, x, k, half, sat, c):
     i = 0
     while i < 8:
@@ -523,7 +532,7 @@ def _solve_nb(ax, rr, ry, cnt2, cnt4, vms, sat, cs, flag):
 @njit(cache=True)
 def _kernel(k, phase, t_end, body_in, wheel_in, ok_in,
             ci, cal_rem, co, sc, ps, sens, xs, cs, flag,
-            xc, lpx, xh, vdc, vhp, vhat, vms, bpr, bpf, lpr, lpf, bpy, lpy, rr, ry,
+            xc, lpx, xh, vdc, vhp, vhat, vms, bpr, bpf, lpr, lpf, bush, bpy, lpy, rr, ry,
             cnt2, cnt4, sat, status, deb, failed, healing, aging, dcfg, chan, frm,
             o_state, o_health, o_conf, o_sat, o_vrel, o_dtc, o_amber):
     """Step ticks k..t_end-1, starting inside tick k at `phase` (0 = start, 1 = after axle 0,
@@ -532,7 +541,7 @@ def _kernel(k, phase, t_end, body_in, wheel_in, ok_in,
     (bp_shift, ins, lp_shift, vsh_final, gear_ticks, rx, rd, rf, ra, lim, fric_gain,
      period, warmup, holdoff_t, stop_holdoff_t, load_gate_min, stop_margin, clipw, clipb,
      vrel_min, vrel_shift, vrel_gain, worn, okq, conf_min, rough_hold_t, rough_stop_frac,
-     ms_min, ms_max, need_complete) = (
+     _ms_min, _ms_max, need_complete) = (
         ci[0], ci[1], ci[2], ci[3], ci[4], ci[5], ci[6], ci[7], ci[8], ci[9], ci[10],
         ci[11], ci[12], ci[13], ci[14], ci[15], ci[16], ci[17], ci[18], ci[19], ci[20],
         ci[21], ci[22], ci[23], ci[24], ci[25], ci[26], ci[27], ci[28], ci[29])
@@ -717,8 +726,9 @@ def _kernel(k, phase, t_end, body_in, wheel_in, ok_in,
                 elif fv < -16384:
                     fv = -16384
                 fbp = _biquad(_hp4(bpf[c], fv, kb, half, sat, c), lpf[c], co, lp_shift, sat, c)
-                xs[5, c] = vrc + rbp
-                xs[6, c] = fbp
+                # top-mount bush lead-lag on the damper and friction regressors (Q30)
+                xs[5, c] = _bush(_sat32(vrc + rbp, sat, c), bush[c], 0, cs, sat, c)
+                xs[6, c] = _bush(fbp, bush[c], 2, cs, sat, c)
             ax0 = 0
         else:
             ax0 = phase
@@ -884,7 +894,8 @@ class BatchEcu:
         self.cs = np.array([cal.forget_shift, cal.ridge_q30, cal.solve_period_ticks,
                             est._period_recip_q23, est._conf_data_q30, est._conf_spread_q30,
                             cal.h_ema_shift, cal.conf_ticks_full, *cal.health_gain_q16,
-                            *cal.ms_gain_q16, *cal.ms_floor_kg, *cal.ms_worn_ref_kg],
+                            *cal.ms_gain_q16, *cal.ms_floor_kg, *cal.ms_worn_ref_kg,
+                            cal.bush_b0_q30, cal.bush_b1_q30, cal.bush_na1_q30],
                            dtype=np.int64)
         self.flag = np.zeros(1, dtype=np.int64)
         self.python_solves = 0  # window ends that needed the streaming (Python) solve
@@ -943,6 +954,7 @@ class BatchEcu:
         self.bpf = z((4, 8), i64)
         self.lpr = z((4, 4), i64)
         self.lpf = z((4, 4), i64)
+        self.bush = z((4, 4), i64)
         self.bpy = z((2, 8), i64)
         self.lpy = z((2, 4), i64)
         self.rr = z((2, N_TRI), i64)
@@ -1066,7 +1078,7 @@ class BatchEcu:
         return _kernel(k, phase, stop, body, wheel, ok, self.ci, self.rem, self.co, self.sc,
                        self.ps, self.sens, self.xs, self.cs, self.flag, self.xc, self.lpx,
                        self.xh, self.vdc, self.vhp, self.vhat, self.vms, self.bpr, self.bpf,
-                       self.lpr, self.lpf,
+                       self.lpr, self.lpf, self.bush,
                        self.bpy, self.lpy, self.rr, self.ry, self.cnt2, self.cnt4, self.sat,
                        self.status, self.deb, self.failed, self.healing, self.aging,
                        self.dcfg, self.chan, self.frm, o.state, o.health_q15,

@@ -63,6 +63,11 @@ class VehicleData:
     # EMA of the 1 s health estimates over 16 solves (was 8): |err| p95 0.052 -> 0.049 on
     # the 24-run grid, same confirmations, no false WORN (docs/estimator.md)
     h_ema_shift: int = 4
+    # Top-mount bush in series with the damper (nominal part data): the strut force is the
+    # damper force through (1 + tau_b s) / (1 + tau s), tau = (c0 + c_bush) / k_bush,
+    # tau_b = c_bush / k_bush (linearised series impedance). None: rigid mount.
+    topmount_k_n_per_m: float | None = 2_000_000.0
+    topmount_c_ns_per_m: float = 3_000.0
     worn: float = 0.80
     ok: float = 0.85
 
@@ -112,6 +117,7 @@ def design(vd: VehicleData | None = None) -> Calibration:
     ks = np.array(vd.ks_n_per_m)
     gain_h = ks * T_S * 2.0 ** (reg_x - reg_d) / c0
     ms_gain = ks * T_S * T_S * 2.0 ** reg_x / 2.0  # ms = ms_gain / theta_X (per corner)
+    bush = bush_q30(vd, c0)
     travel_per_kg = GRAVITY_MPS2 / ks / M_PER_Q8X
     fric_gain = (1 << 14) / (vd.friction_v0_mps / MPS_PER_Q8V)
     return Calibration(
@@ -164,4 +170,21 @@ def design(vd: VehicleData | None = None) -> Calibration:
         conf_ticks_full=60 * FS_HZ,
         rough_ticks_hold=10 * FS_HZ,
         rough_stop_frac_q15=int(round(vd.rough_stop_frac * 32768)),
+        bush_b0_q30=bush[0],
+        bush_b1_q30=bush[1],
+        bush_na1_q30=bush[2],
     )
+
+
+def bush_q30(vd: VehicleData, c0_ns_per_m: float) -> tuple[int, int, int]:
+    """The top-mount lead-lag (1 + tau_b s) / (1 + tau s), bilinear at 200 Hz, as Q30
+    (b0, b1, -a1), rounded so that the DC gain is exactly 1 (b0 + b1 = 1 - (-a1))."""
+    if vd.topmount_k_n_per_m is None:
+        return (1 << 30, 0, 0)
+    tau_b = vd.topmount_c_ns_per_m / vd.topmount_k_n_per_m
+    tau = (c0_ns_per_m + vd.topmount_c_ns_per_m) / vd.topmount_k_n_per_m
+    b, a = signal.bilinear([tau_b, 1.0], [tau, 1.0], fs=FS_HZ)
+    one = 1 << 30
+    na1 = int(round(-a[1] * one))
+    b0 = int(round(b[0] * one))
+    return (b0, one - na1 - b0, na1)

@@ -66,6 +66,13 @@ class FloatEstimator:
             x = _hp1(x, k)
         return self._lpf(x)
 
+    def _bush(self, x: np.ndarray) -> np.ndarray:
+        """The top-mount lead-lag y = b0 x + b1 x[n-1] - a1 y[n-1] (the Q30 words as reals)."""
+        s = 2.0 ** -30
+        cal = self.cal
+        return signal.lfilter([cal.bush_b0_q30 * s, cal.bush_b1_q30 * s],
+                              [1.0, -cal.bush_na1_q30 * s], x)
+
     def _velocity(self, a: np.ndarray) -> np.ndarray:
         """Double high-pass integrated relative acceleration, gear-shifted corner (q8v)."""
         cal = self.cal
@@ -130,8 +137,8 @@ class FloatEstimator:
             vhat[:, c] = v
             rbp = self._band(self._remainder(v))
             fv = np.clip(v * cal.fric_gain_q16 / 65536.0, -16384.0, 16384.0)
-            dr[:, c] = vr[:, c] + rbp
-            fr[:, c] = self._band(fv)
+            dr[:, c] = self._bush(vr[:, c] + rbp)
+            fr[:, c] = self._bush(self._band(fv))
         yv = np.stack([self._band((body[:, 0] + body[:, 1]) * ins * 0.5),
                        self._band((body[:, 2] + body[:, 3]) * ins * 0.5)], 1)
         sx, sd, sf, sa = (2.0 ** -cal.reg_shift_x, 2.0 ** -cal.reg_shift_d,

@@ -55,6 +55,10 @@ def test_replay_of_a_recorded_live_run_is_bit_identical(
     result = replay_file(log, keep_outputs=True, keep_recorded=True)
     live = [(m.arbitration_id, bytes(m.data)) for m in result.recorded_outputs]
     replayed = [(m.arbitration_id, bytes(m.data)) for m in result.outputs]
+    # the batch engine (auto streams a log this small): the same frames and log times
+    batch = replay_file(log, keep_outputs=True, engine="batch")
+    assert [(m.arbitration_id, bytes(m.data), m.timestamp) for m in batch.outputs] == [
+        (m.arbitration_id, bytes(m.data), m.timestamp) for m in result.outputs]
     n_status = sum(1 for arb, _ in live if arb in STATUS_IDS)
     n_dtc = sum(1 for arb, _ in live if arb == DTC_ID)
     assert n_status >= 4 * (4 * 200 // 20)  # every 100 ms of sample time, 4 corners

@@ -4,7 +4,9 @@ the bus at its recorded timing (--realtime).
 Reads every format python-can's LogReader reads (candump .log, .asc, .blf, .trc, .csv, .db,
 .mf4, and .gz of them). Frames the DBC does not know are counted and ignored; E2E failures,
 gaps and reordered timestamps are counted and handled by the same code as the live ECU.
-A file with no readable CAN frame is an error (exit 2).
+A file with no readable CAN frame is an error (exit 2). --engine picks the batch engine
+(numba batch ECU, same result) or the streaming reference; auto (default) uses batch where the
+log allows it (docs/replay.md).
 """
 
 from __future__ import annotations
@@ -17,7 +19,8 @@ from typing import Any
 
 from dbc import bus as canbus
 from tools.cli import CliError
-from tools.replay.engine import ReplayResult, replay_file
+from tools.replay.engine import ENGINES, ReplayResult, replay_file
+from tools.replay.fast import Irregular
 from tools.replay.logread import LogReadError, ReadStats
 from tools.signals import stop_on_signals
 
@@ -35,6 +38,10 @@ def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
                         help="write a figure of health per corner over time")
     parser.add_argument("--calibration", type=Path, default=None, metavar="JSON",
                         help="ECU calibration (default ecu/calibration/default.json)")
+    parser.add_argument("--engine", choices=ENGINES, default="auto",
+                        help="batch: the numba batch ECU (regular logs only); streaming: every "
+                             "frame through the live node and core; auto (default): batch "
+                             "where the log allows it (docs/replay.md)")
     parser.add_argument("--check-recorded", action="store_true",
                         help="compare the ECU frames recorded in the log with the replay's "
                              "(exit 1 if any differs)")
@@ -82,7 +89,11 @@ def run(args: argparse.Namespace) -> int:
         return _run_realtime(args)
     try:
         result = replay_file(args.file, calibration=args.calibration,
-                             keep_outputs=args.check_recorded, keep_recorded=args.check_recorded)
+                             keep_outputs=args.check_recorded, keep_recorded=args.check_recorded,
+                             engine=args.engine)
+    except Irregular as err:
+        raise CliError(f"{args.file}: --engine batch cannot replay this log: {err} "
+                       "(use --engine auto or streaming)") from None
     except LogReadError as err:
         raise CliError(str(err)) from None
     except (OSError, UnicodeError) as err:

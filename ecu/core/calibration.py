@@ -77,6 +77,11 @@ class Calibration:
     conf_ticks_full: int  # valid ticks for full data confidence
     rough_ticks_hold: int  # ROAD_TOO_ROUGH shown this long after a clip
     rough_stop_frac_q15: int  # ROAD_TOO_ROUGH above this near-stop fraction of the time
+    # Top-mount bush: y = b0 x + b1 x[n-1] + na1 y[n-1] (Q30) on the damper and friction
+    # regressors; identity (1 << 30, 0, 0) for a rigid mount.
+    bush_b0_q30: int
+    bush_b1_q30: int
+    bush_na1_q30: int
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -113,5 +118,9 @@ class Calibration:
         for name in ("ms_floor_kg", "ms_worn_ref_kg", "ms_min_kg", "ms_max_kg"):
             if any(not 1 <= m <= 0x7FFF for m in getattr(self, name)):
                 raise ValueError(f"calibration {name} must be 1..32767 kg")
+        if not (0 < self.bush_b0_q30 <= 1 << 30 and abs(self.bush_b1_q30) <= 1 << 30
+                and 0 <= self.bush_na1_q30 < 1 << 30):
+            raise ValueError("calibration bush_*_q30: need 0 < b0 <= 1, |b1| <= 1, "
+                             "0 <= -a1 < 1 (a stable first-order section)")
         if any(lo >= hi for lo, hi in zip(self.ms_min_kg, self.ms_max_kg, strict=True)):
             raise ValueError("calibration needs ms_min_kg < ms_max_kg at every corner")

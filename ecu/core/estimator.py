@@ -76,6 +76,18 @@ def _hp4(st: list[int], x: int, k: int, half: int, sat: SatCounter) -> int:
     return x
 
 
+def _bush(st: list[int], j: int, x: int, q30: tuple[int, int, int], sat: SatCounter) -> int:
+    """Top-mount bush lead-lag, one first-order section: ``y = b0 x + b1 x1 + na1 y1`` with
+    Q30 coefficients, rounded, stored saturated to int32 (counted); ``st[j]`` = x1,
+    ``st[j + 1]`` = y1. Products int32 x Q30 < 2**61, their sum < 2**63."""
+    y = (q30[0] * x + q30[1] * st[j] + q30[2] * st[j + 1] + (1 << 29)) >> 30
+    if y > Q31_MAX or y < Q31_MIN:
+        y = sat_q31(y, sat)
+    st[j] = x
+    st[j + 1] = y
+    return y
+
+
 class DamperEstimator:
     """The estimator of all four corners. ``step`` once per 200 Hz tick (ints in)."""
 
@@ -101,6 +113,9 @@ class DamperEstimator:
         self.bp_y = [[0] * 8 for _ in range(2)]
         self.lp_y = [BiquadCascadeDf1Q31(coeffs, self.sat[2 * a]) for a in range(2)]
         # Normal equations per axle.
+        # Top-mount bush in series with the damper: the damper and friction regressors pass
+        # the nominal bush lead-lag (first order, Q30); per corner x[n-1], y[n-1] of each.
+        self.bush_s32 = [[0, 0, 0, 0] for _ in range(N_CORNERS)]  # damper x1 y1, friction x1 y1
         self.rr = [[0] * N_TRI for _ in range(2)]
         self.ry = [[0] * N_REGRESSORS for _ in range(2)]
         self.n_acc = [0, 0]  # accumulated samples since the last solve
@@ -156,6 +171,7 @@ class DamperEstimator:
         fr = [0] * N_CORNERS
         rem_v = cal.rem_v_q8v
         nrem = len(rem_v)
+        bush = (cal.bush_b0_q30, cal.bush_b1_q30, cal.bush_na1_q30)
         for c in range(N_CORNERS):
             sat = self.sat[c]
             b = body_q4_11[c]
@@ -244,8 +260,12 @@ class DamperEstimator:
             elif fv < -16384:
                 fv = -16384
             fbp = self.lp_f[c].process_q31(_hp4(self.bp_f[c], fv, k, half, sat))
-            dr[c] = vr[c] + rbp
-            fr[c] = fbp
+            d = vr[c] + rbp
+            if d > Q31_MAX or d < Q31_MIN:
+                d = sat_q31(d, sat)
+            bs = self.bush_s32[c]
+            dr[c] = _bush(bs, 0, d, bush, sat)
+            fr[c] = _bush(bs, 2, fbp, bush, sat)
         # --- axles: body acceleration, gating, normal equations
         sx = cal.reg_shift_x
         sd = cal.reg_shift_d

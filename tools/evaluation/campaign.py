@@ -20,8 +20,8 @@ import numpy as np
 
 from dbc import CORNERS
 from plant.output_errors import apply_output_errors
-from plant.params import FRONT_CORNER, REAR_CORNER
 from plant.output_errors import perturb_counts as perturb_counts  # re-export
+from plant.params import FRONT_CORNER, REAR_CORNER
 
 SUITES = ("quick", "full")
 SUITE_SEED = {"quick": 8608, "full": 1990}

@@ -20,13 +20,16 @@ METHOD = [
     "## Method", "",
     "- Runs (`tools/evaluation/campaign.py`): Monte Carlo draws, each from its own seed "
     "(suite seed, run index), over road class A-E, speed 20-140 km/h (constant, ramps, "
-    "stop-and-go), sprung load 480-700 kg per axle, tyre stiffness +-15 %, spring tolerance "
+    "stop-and-go), sprung load per corner 480-700 kg front (566 kg design), the same range "
+    "relative to the design mass at the rear (407-594 kg, 480 kg design), tyre stiffness "
+    "+-15 %, spring tolerance "
     "+-5 % per axle, strut friction 0-150 N, top-mount stiffness x0.7-1.5 (10 % rigid), "
     "quarter-car (15 %) or full vehicle, MEMS sensors plus extra noise (0-6 counts rms), "
     "offset (+-0-150 counts per sensor) and a 16 g or 8 g range, 30 % of logs starting "
     "5-60 s into the drive, damper health per corner from 1.0 0.95 0.9 0.85 0.8 0.75 0.7 "
     "0.6 0.5 (30 % of cars all healthy); then the nasty cases (stop-and-go, potholes every "
-    "250 m, a long smooth motorway at 130 km/h, 700 kg per corner on class D), each once "
+    "250 m, a long smooth motorway at 130 km/h, 700 kg front / 594 kg rear corners on class "
+    "D), each once "
     "healthy and once with worn corners. `shockbench eval --suite S --list` prints them.",
     "- Per damper: the error of the reported health where the state is OK or WORN (final, "
     "and every 1 s), time and distance (from the start of the log) to a confirmed "

@@ -1,12 +1,17 @@
 """Replay: the live ECU's frame processing (`ecu.node.EcuNode`) over a log, without a bus.
 
-The frames of the log go, in file order, through the same receive filter the live process
-(`shockbench ecu`) sets on its bus, into the same `EcuNode` around the same `EcuCore`, built
-by the same function (`tools.cmd_ecu.build_core`), so a replay produces the frames the live
-ECU sent, bit for bit. The only live behaviour that depends on wall time, releasing pending
-ticks when no frame arrived for `IDLE_FLUSH_S`, is reproduced from the log's timestamps.
-Nothing here decodes inputs itself: E2E checks, gaps, late / duplicate samples and frames of
-unknown ids are the node's business, counted by it.
+Streaming engine (`replay_streaming`, the reference): the frames of the log go, in file
+order, through the same receive filter the live process (`shockbench ecu`) sets on its bus,
+into the same `EcuNode` around the same `EcuCore`, built by the same function
+(`tools.cmd_ecu.build_core`), so a replay produces the frames the live ECU sent, bit for bit.
+The only live behaviour that depends on wall time, releasing pending ticks when no frame
+arrived for `IDLE_FLUSH_S`, is reproduced from the log's timestamps. Nothing here decodes
+inputs itself: E2E checks, gaps, late / duplicate samples and frames of unknown ids are the
+node's business, counted by it.
+
+`replay_file(..., engine="auto")` runs the batch engine (`tools.replay.fast`: the same
+result, the core stepped by `ecu.batch.BatchEcu`) unless the log or the core needs this one.
+`OutputLog` (what the ECU's output frames tell) is shared by both engines.
 """
 
 from __future__ import annotations
@@ -100,7 +105,12 @@ class _CoreTap:
         return self.core.dtc_snapshot()  # type: ignore[no-any-return]
 
     def distance_km(self) -> float:
-        return self.speed_sum_q9_7 / 128.0 * TICK_S / 3600.0
+        return distance_km(self.speed_sum_q9_7)
+
+
+def distance_km(speed_sum_q9_7: int) -> float:
+    """Distance of ticks whose known speeds (km/h * 128) sum to `speed_sum_q9_7`."""
+    return speed_sum_q9_7 / 128.0 * TICK_S / 3600.0
 
 
 @dataclass
@@ -136,11 +146,15 @@ class ReplayResult:
     outputs: list[can.Message] = field(default_factory=list)  # the ECU's frames, in order
     recorded_outputs: list[can.Message] = field(default_factory=list)  # ECU frames in the log
     timeline: dict[str, list[tuple[float, float | None]]] = field(default_factory=dict)
+    engine: str = "streaming"  # "batch": tools.replay.fast; "streaming": EcuNode + EcuCore
+    engine_reason: str | None = None  # why auto mode ran the streaming engine
 
     def as_json(self) -> dict[str, Any]:
         s = self.stats
         return {
             "file": s.path,
+            "engine": self.engine,
+            "engine_reason": self.engine_reason,
             "frames_read": s.frames_read,
             "frames_used": self.frames_used,
             "e2e_errors": self.e2e_errors,
@@ -162,6 +176,73 @@ class ReplayResult:
         }
 
 
+class OutputLog:
+    """What the replay learns from the ECU's output frames (shared by both engines):
+    `emit(msg, now, distance_km)` notes one sent frame at log time `now`; `conclude` fills
+    the per-corner results at the end."""
+
+    def __init__(self, result: ReplayResult, keep_outputs: bool) -> None:
+        self.result = result
+        self.keep_outputs = keep_outputs
+        self._damper_codes = {damper_dtc_code(c): c for c in range(len(CORNERS))}
+        self._last_status: list[tuple[int, int] | None] = [None] * len(CORNERS)
+
+    def emit(self, msg: can.Message, now: float, distance: Callable[[], float]) -> None:
+        msg.timestamp = now
+        if self.keep_outputs:
+            self.result.outputs.append(msg)
+        signals = codec.decode(msg, check_crc=False).signals
+        t_s = now - (self.result.log_start or 0.0)
+        corner = STATUS_IDS.get(msg.arbitration_id)
+        if corner is not None:
+            state, health = signals["STATE"], signals["HEALTH"]
+            self._last_status[corner] = (state, health)
+            pct = health * 100.0 / HEALTH_ONE_Q15 if state in VALID_ESTIMATE_STATES else None
+            self.result.timeline.setdefault(CORNERS[corner], []).append((t_s, pct))
+            return
+        code, status = signals["DTC_CODE"], signals["DTC_STATUS"]
+        self.result.dtcs[signals["DTC_INDEX"]] = {
+            "index": signals["DTC_INDEX"], "code": dtc_name(code), "code_hex": f"0x{code:06X}",
+            "status": status, "status_hex": f"0x{status:02X}",
+            "confirmed": bool(status & CDTC),
+        }
+        self.result.amber_lamp = bool(signals["AMBER_LAMP"])
+        c = self._damper_codes.get(code)
+        if c is not None and status & CDTC:
+            cr = self.result.corners.setdefault(CORNERS[c], CornerResult())
+            if cr.confirmed_at_s is None:
+                cr.confirmed_at_s = round(t_s, 6)
+                cr.distance_km = round(distance(), 6)
+
+    def conclude(self, seen: list[bool]) -> None:
+        """Per-corner results for the corners that delivered a valid sample (`seen`)."""
+        r = self.result
+        corners: dict[str, CornerResult] = {}
+        for c in (c for c, yes in enumerate(seen) if yes):
+            name = CORNERS[c]
+            cr = r.corners.get(name) or CornerResult()
+            last = self._last_status[c]
+            if last is not None:
+                state, health = last
+                cr.state = STATE_NAMES.get(state, str(state))
+                cr.health_pct = (round(health * 100.0 / HEALTH_ONE_Q15, 3)
+                                 if state in VALID_ESTIMATE_STATES else None)
+            code = damper_dtc_code(c)
+            final = [d for d in r.dtcs.values() if d["code_hex"] == f"0x{code:06X}"]
+            cr.service_damper = bool(final and final[-1]["confirmed"])
+            corners[name] = cr
+        r.corners = corners
+
+
+def node_counts(result: ReplayResult, frames_fed: int) -> None:
+    """`e2e_errors` and `frames_used` from the node summary in `result.node`."""
+    r = result
+    errors = r.node["errors"]
+    r.e2e_errors = sum(n for k, n in errors.items() if k.startswith("E2E"))
+    r.frames_used = (frames_fed - sum(errors.values()) - r.node["late_frames"]
+                     - r.node["duplicate_frames"])
+
+
 class Replayer:
     """Feeds frames to an EcuNode as the live process would; collects what it sends.
 
@@ -180,11 +261,10 @@ class Replayer:
         self.idle_flush_s = _idle_flush_s()
         self.stats = ReadStats("")
         self.result = ReplayResult(self.stats)
+        self.log = OutputLog(self.result, keep_outputs)
         self.now = 0.0  # log time of the frame being processed (monotonic)
         self.last_rx: float | None = None
         self.fed = 0
-        self._damper_codes = {damper_dtc_code(c): c for c in range(len(CORNERS))}
-        self._last_status: list[tuple[int, int] | None] = [None] * len(CORNERS)
 
     # ---- input ---------------------------------------------------------------------------
     def feed(self, msg: can.Message) -> None:
@@ -217,31 +297,7 @@ class Replayer:
 
     # ---- output --------------------------------------------------------------------------
     def _on_output(self, msg: can.Message) -> None:
-        msg.timestamp = self.now
-        if self.keep_outputs:
-            self.result.outputs.append(msg)
-        signals = codec.decode(msg, check_crc=False).signals
-        t_s = self.now - (self.result.log_start or 0.0)
-        corner = STATUS_IDS.get(msg.arbitration_id)
-        if corner is not None:
-            state, health = signals["STATE"], signals["HEALTH"]
-            self._last_status[corner] = (state, health)
-            pct = health * 100.0 / HEALTH_ONE_Q15 if state in VALID_ESTIMATE_STATES else None
-            self.result.timeline.setdefault(CORNERS[corner], []).append((t_s, pct))
-            return
-        code, status = signals["DTC_CODE"], signals["DTC_STATUS"]
-        self.result.dtcs[signals["DTC_INDEX"]] = {
-            "index": signals["DTC_INDEX"], "code": dtc_name(code), "code_hex": f"0x{code:06X}",
-            "status": status, "status_hex": f"0x{status:02X}",
-            "confirmed": bool(status & CDTC),
-        }
-        self.result.amber_lamp = bool(signals["AMBER_LAMP"])
-        c = self._damper_codes.get(code)
-        if c is not None and status & CDTC:
-            cr = self.result.corners.setdefault(CORNERS[c], CornerResult())
-            if cr.confirmed_at_s is None:
-                cr.confirmed_at_s = round(t_s, 6)
-                cr.distance_km = round(self.tap.distance_km(), 6)
+        self.log.emit(msg, self.now, self.tap.distance_km)
 
     # ---- end -----------------------------------------------------------------------------
     def finish(self) -> ReplayResult:
@@ -249,28 +305,10 @@ class Replayer:
         node.finish()
         r = self.result
         r.node = node.summary()
-        errors = r.node["errors"]
-        r.e2e_errors = sum(n for k, n in errors.items() if k.startswith("E2E"))
-        r.frames_used = (self.fed - sum(errors.values()) - r.node["late_frames"]
-                         - r.node["duplicate_frames"])
+        node_counts(r, self.fed)
         r.distance_km = self.tap.distance_km()
         r.log_duration_s = self.now - r.log_start if r.log_start is not None else 0.0
-        seen = [c for c, yes in enumerate(self.tap.seen) if yes]
-        corners: dict[str, CornerResult] = {}
-        for c in seen:
-            name = CORNERS[c]
-            cr = r.corners.get(name) or CornerResult()
-            last = self._last_status[c]
-            if last is not None:
-                state, health = last
-                cr.state = STATE_NAMES.get(state, str(state))
-                cr.health_pct = (round(health * 100.0 / HEALTH_ONE_Q15, 3)
-                                 if state in VALID_ESTIMATE_STATES else None)
-            code = damper_dtc_code(c)
-            final = [d for d in r.dtcs.values() if d["code_hex"] == f"0x{code:06X}"]
-            cr.service_damper = bool(final and final[-1]["confirmed"])
-            corners[name] = cr
-        r.corners = corners
+        self.log.conclude(self.tap.seen)
         return r
 
 
@@ -281,12 +319,57 @@ def build_core(calibration: Path | None = None) -> Any:
     return ecu_build_core(argparse.Namespace(calibration=calibration), None)
 
 
+ENGINES = ("auto", "batch", "streaming")
+# auto: below this file size the streaming engine finishes before the batch engine has
+# loaded its numba kernel (~1 s per process; ~20k frames of candump text)
+AUTO_BATCH_MIN_BYTES = 1_000_000
+
+
 def replay_file(path: str | PathLike[str], core: Any | None = None,
                 keep_outputs: bool = False, keep_recorded: bool = False,
-                calibration: Path | None = None) -> ReplayResult:
-    """Replay the log at `path` through a fresh ECU (or `core`) as fast as possible."""
-    replayer = Replayer(core if core is not None else build_core(calibration),
-                        keep_outputs=keep_outputs, keep_recorded=keep_recorded)
+                calibration: Path | None = None, engine: str = "auto") -> ReplayResult:
+    """Replay the log at `path` through a fresh ECU (or `core`) as fast as possible.
+
+    engine "streaming": every frame through EcuNode and EcuCore (the reference); "batch":
+    `tools.replay.fast` (the same result for a regular log, `Irregular` otherwise); "auto":
+    batch for a log of at least AUTO_BATCH_MIN_BYTES that allows it, else streaming
+    (`engine_reason` says why)."""
+    if engine not in ENGINES:
+        raise ValueError(f"engine {engine!r} is not one of {', '.join(ENGINES)}")
+    core = core if core is not None else build_core(calibration)
+    reason = None
+    size = _file_size(path)
+    if engine == "auto" and size is not None and size < AUTO_BATCH_MIN_BYTES:
+        engine = "streaming"
+        reason = (f"small log ({size} bytes): streaming is faster than loading the batch "
+                  "ECU")
+    if engine != "streaming":
+        from tools.replay.fast import Irregular, replay_batch
+
+        try:
+            return replay_batch(path, core, keep_outputs=keep_outputs,
+                                keep_recorded=keep_recorded)
+        except Irregular as err:
+            if engine == "batch":
+                raise
+            reason = str(err)
+    result = replay_streaming(path, core, keep_outputs=keep_outputs,
+                              keep_recorded=keep_recorded)
+    result.engine_reason = reason
+    return result
+
+
+def _file_size(path: str | PathLike[str]) -> int | None:
+    try:
+        return Path(path).stat().st_size
+    except OSError:
+        return None  # the reader names the problem
+
+
+def replay_streaming(path: str | PathLike[str], core: Any, keep_outputs: bool = False,
+                     keep_recorded: bool = False) -> ReplayResult:
+    """Every frame of the log at `path` through EcuNode around `core`."""
+    replayer = Replayer(core, keep_outputs=keep_outputs, keep_recorded=keep_recorded)
     stats = ReadStats(str(path))
     replayer.stats = stats
     replayer.result.stats = stats
