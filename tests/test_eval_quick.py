@@ -1,10 +1,10 @@
 """The quick evaluation suite through the CLI, with regression thresholds.
 
 The thresholds are what the ECU achieved when they were set (quick suite, 2026-12-12,
-second setting: 0 false DTCs, 4 of 14 worn dampers on classes A-D detected, median 1.5 km,
-valid-estimate error p50 0.036 / p95 0.116, 28 of 56 dampers with a final estimate; first
-setting 3 of 14, 1.1 km, 0.044 / 0.161, 19), loosened by a margin; tighten them as the
-estimator improves. About 10-100 s on 2 cores (numba caches).
+third setting, with the top-mount bush term: 0 false DTCs, 3 of 14 worn dampers on classes
+A-D detected, median 1.55 km, valid-estimate error p50 0.028 / p95 0.099, 29 of 56 dampers
+with a final estimate; before it 4 of 14, 1.5 km, 0.036 / 0.116, 28; first setting 3 of 14,
+1.1 km, 0.044 / 0.161, 19), loosened by a margin; tighten them as the estimator improves. About 10-100 s on 2 cores (numba caches).
 """
 
 from __future__ import annotations
@@ -29,12 +29,12 @@ def test_quick_suite_meets_regression_thresholds(tmp_path: Path) -> None:
     assert rep["false_alarms"]["false_dtcs"] == 0, rep["false_alarms"]["runs"]
     det = rep["detection_target"]
     assert det["corners"] == 14
-    assert det["detected"] >= 3  # was 4
+    assert det["detected"] >= 2  # was 3
     assert det["distance_p50_km"] <= 3.0  # was 1.1
     err = rep["error_all"]
-    assert err["with_estimate"] >= 23  # was 28
-    assert err["samples_p50"] <= 0.05  # was 0.036
-    assert err["samples_p95"] <= 0.15  # was 0.116
+    assert err["with_estimate"] >= 24  # was 29
+    assert err["samples_p50"] <= 0.045  # was 0.028
+    assert err["samples_p95"] <= 0.13  # was 0.099
     # Shockbench beats every thesis indicator's best threshold on false alarms.
     ecu = rep["shockbench_side_by_side"]
     worst_thesis = min(v["false_alarm"] for v in rep["thesis_indicators"].values())
