@@ -87,7 +87,8 @@ def _count_dividers() -> None:
 # Declared word of each state attribute (bytes per element); axle-level state is shared by
 # the axle's two corners. Checked against the values seen in the run.
 STATE_WORDS: dict[str, int] = {
-    "xc": 4, "xh": 4, "vdc": 8, "vhp_prev": 4, "vhat_q8v": 4, "vms": 8, "bp_r": 4,
+    "xc": 4, "xh": 4, "prev_body_q4_11": 2, "prev_wheel_q4_11": 2,
+    "vdc": 8, "vhp_prev": 4, "vhat_q8v": 4, "vms": 8, "bp_r": 4,
     "bp_f": 4, "bush_s32": 4, "bp_y": 4, "rr": 8, "ry": 8, "n_acc": 2, "holdoff": 2,
     "valid_ticks": 4,
     "rough_hold": 2, "stop_ticks": 2, "stop_frac_q15": 2, "health_q15": 2, "h_ema_q15": 4,

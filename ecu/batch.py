@@ -532,7 +532,7 @@ def _solve_nb(ax, rr, ry, cnt2, cnt4, vms, sat, cs, flag):
 @njit(cache=True)
 def _kernel(k, phase, t_end, body_in, wheel_in, ok_in,
             ci, cal_rem, co, sc, ps, sens, xs, cs, flag,
-            xc, lpx, xh, vdc, vhp, vhat, vms, bpr, bpf, lpr, lpf, bush, bpy, lpy, rr, ry,
+            xc, lpx, xh, prv, vdc, vhp, vhat, vms, bpr, bpf, lpr, lpf, bush, bpy, lpy, rr, ry,
             cnt2, cnt4, sat, status, deb, failed, healing, aging, dcfg, chan, frm,
             o_state, o_health, o_conf, o_sat, o_vrel, o_dtc, o_amber):
     """Step ticks k..t_end-1, starting inside tick k at `phase` (0 = start, 1 = after axle 0,
@@ -550,6 +550,7 @@ def _kernel(k, phase, t_end, body_in, wheel_in, ok_in,
     kb = bp_shift
     half = 1 << (kb - 1)
     nrem = ci[30]
+    flatc = ci[32]
     phi = np.empty(10, np.int64)
     # cnt2 rows: n_acc, holdoff, valid_ticks; cnt4 rows: rough_hold, stop_ticks, stop_frac,
     # health, h_ema, hw_ema, spread, n_est, ms_est, ms_gate, conf, vrel_rms, verdict, state,
@@ -654,7 +655,12 @@ def _kernel(k, phase, t_end, body_in, wheel_in, ok_in,
                 g = 0
                 if not ok_in[k, c]:
                     g = 1
-                if w >= clipw or w <= -clipw or b >= clipb or b <= -clipb:
+                flat = ok_in[k, c] and (
+                    (w == prv[c, 1] and (w >= flatc or w <= -flatc))
+                    or (b == prv[c, 0] and (b >= flatc or b <= -flatc)))
+                prv[c, 0] = b
+                prv[c, 1] = w
+                if w >= clipw or w <= -clipw or b >= clipb or b <= -clipb or flat:
                     g = 1
                     cnt4[0, c] = rough_hold_t
                 elif cnt4[0, c]:
@@ -915,7 +921,7 @@ class BatchEcu:
             cal.vrel_out_gain_q16, cal.worn_q15, cal.ok_q15, cal.conf_min_halfpct,
             cal.rough_ticks_hold, cal.rough_stop_frac_q15, 0, 0,  # (per-corner ms limits: rem)
             1 if core.dtc.config.damper_requires_sensor_tests_complete else 0, nrem,
-            1 if python_solve else 0],
+            1 if python_solve else 0, cal.flat_clip_min_raw],
             dtype=np.int64)
         rem = np.zeros((10, max(nrem, 4)), dtype=np.int64)
         rem[0, :nrem] = cal.rem_v_q8v
@@ -945,7 +951,8 @@ class BatchEcu:
         self.xs = z((8, 4), i64)
         self.xc = z((4, 6), i64)
         self.lpx = z((4, 4), i64)
-        self.xh = z((4, 3), i64)
+        self.xh = z((4, 2), i64)
+        self.prv = z((4, 2), i64)  # previous body, wheel input per corner
         self.vdc = z(4, i64)
         self.vhp = z(4, i64)
         self.vhat = z(4, i64)
@@ -1077,8 +1084,8 @@ class BatchEcu:
             raise ValueError("batch ECU: ignition off is not supported")
         return _kernel(k, phase, stop, body, wheel, ok, self.ci, self.rem, self.co, self.sc,
                        self.ps, self.sens, self.xs, self.cs, self.flag, self.xc, self.lpx,
-                       self.xh, self.vdc, self.vhp, self.vhat, self.vms, self.bpr, self.bpf,
-                       self.lpr, self.lpf, self.bush,
+                       self.xh, self.prv, self.vdc, self.vhp, self.vhat, self.vms, self.bpr,
+                       self.bpf, self.lpr, self.lpf, self.bush,
                        self.bpy, self.lpy, self.rr, self.ry, self.cnt2, self.cnt4, self.sat,
                        self.status, self.deb, self.failed, self.healing, self.aging,
                        self.dcfg, self.chan, self.frm, o.state, o.health_q15,

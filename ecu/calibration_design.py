@@ -159,6 +159,7 @@ def design(vd: VehicleData | None = None) -> Calibration:
         ms_max_kg=tuple(int(round(m)) for m in vd.ms_max_kg),  # type: ignore[arg-type]
         wheel_clip_raw=32000,
         body_clip_raw=32000,
+        flat_clip_min_raw=8191,  # the +4 g full-scale code: a 4, 8 or 16 g part clipping
         vrel_min_q8v=int(round(vd.vrel_min_mps / MPS_PER_Q8V)),
         vrel_rms_shift=10,
         vrel_out_gain_q16=int(round(MPS_PER_Q8V * 1000 * 64 * 65536)),

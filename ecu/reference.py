@@ -155,6 +155,10 @@ class FloatEstimator:
         yv = np.clip(yv, -lim, lim)
         # sensor clips and gaps (feedback-free)
         clip = ((np.abs(wheel) >= cal.wheel_clip_raw) | (np.abs(body) >= cal.body_clip_raw))
+        # flat top: a valid sample repeating the previous one at |counts| >= flat_clip_min_raw
+        for sig in (wheel, body):
+            prev = np.vstack([np.zeros((1, 4)), sig[:-1]])
+            clip |= ok & (sig == prev) & (np.abs(sig) >= cal.flat_clip_min_raw)
         hard_gate = clip | ~ok
         return self._accumulate(n, phi, yv, x0, vhat, hard_gate, clip)
 

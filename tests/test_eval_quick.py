@@ -4,7 +4,8 @@ The thresholds are what the ECU achieved when they were set (quick suite, 2026-1
 third setting, with the top-mount bush term: 0 false DTCs, 3 of 14 worn dampers on classes
 A-D detected, median 1.55 km, valid-estimate error p50 0.028 / p95 0.099, 29 of 56 dampers
 with a final estimate; before it 4 of 14, 1.5 km, 0.036 / 0.116, 28; first setting 3 of 14,
-1.1 km, 0.044 / 0.161, 19), loosened by a margin; tighten them as the estimator improves. About 10-100 s on 2 cores (numba caches).
+1.1 km, 0.044 / 0.161, 19), loosened by a margin; tighten them as the estimator improves.
+About 10-100 s on 2 cores (numba caches).
 """
 
 from __future__ import annotations

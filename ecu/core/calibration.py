@@ -66,6 +66,9 @@ class Calibration:
     # Gating and verdicts.
     wheel_clip_raw: int  # |wheel counts| >= this: road too rough (sensor full scale)
     body_clip_raw: int
+    # |counts| >= this and equal to the previous sample: a sensor clipped at its own full
+    # scale (any range: 8 g reads +-16383), treated as a clip
+    flat_clip_min_raw: int
     vrel_min_q8v: int  # relative-velocity rms below this: not enough excitation
     vrel_rms_shift: int  # EMA shift of the v^2 mean
     vrel_out_gain_q16: int  # VREL_RMS raw (1/64 mm/s) = rms_q8v * gain >> 16
@@ -118,6 +121,8 @@ class Calibration:
         for name in ("ms_floor_kg", "ms_worn_ref_kg", "ms_min_kg", "ms_max_kg"):
             if any(not 1 <= m <= 0x7FFF for m in getattr(self, name)):
                 raise ValueError(f"calibration {name} must be 1..32767 kg")
+        if not 0 < self.flat_clip_min_raw <= 32767:
+            raise ValueError("calibration flat_clip_min_raw must be 1..32767 counts")
         if not (0 < self.bush_b0_q30 <= 1 << 30 and abs(self.bush_b1_q30) <= 1 << 30
                 and 0 <= self.bush_na1_q30 < 1 << 30):
             raise ValueError("calibration bush_*_q30: need 0 < b0 <= 1, |b1| <= 1, "

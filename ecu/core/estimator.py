@@ -98,7 +98,10 @@ class DamperEstimator:
         # X chain per corner: HP1, HP1, I, I, LP; X history.
         self.xc = [[0] * 6 for _ in range(N_CORNERS)]  # y1 xp1 y2 xp2 i1 i2
         self.lp_x = [BiquadCascadeDf1Q31(coeffs, self.sat[c]) for c in range(N_CORNERS)]
-        self.xh = [[0, 0, 0] for _ in range(N_CORNERS)]  # X[n], X[n-1], X[n-2]
+        self.xh = [[0, 0] for _ in range(N_CORNERS)]  # X[n-1], X[n-2] (before this tick)
+        # previous input samples: a clipped sensor repeats its full-scale code (flat top)
+        self.prev_body_q4_11 = [0] * N_CORNERS
+        self.prev_wheel_q4_11 = [0] * N_CORNERS
         # Velocity estimate (remainder, friction, gating, excitation).
         self.vdc = [0] * N_CORNERS  # int64: mean * 2**vshift
         self.vhp_prev = [0] * N_CORNERS
@@ -162,6 +165,7 @@ class DamperEstimator:
         vhalf = 1 << (vk - 1)
         clipw = cal.wheel_clip_raw
         clipb = cal.body_clip_raw
+        flatc = cal.flat_clip_min_raw
         gate = [False, False, False, False]
         stop = [False, False, False, False]
         xr = [0] * N_CORNERS
@@ -178,7 +182,11 @@ class DamperEstimator:
             w = wheel_q4_11[c]
             if not ok[c]:
                 gate[c] = True
-            if w >= clipw or w <= -clipw or b >= clipb or b <= -clipb:
+            flat = ok[c] and ((w == self.prev_wheel_q4_11[c] and (w >= flatc or w <= -flatc))
+                              or (b == self.prev_body_q4_11[c] and (b >= flatc or b <= -flatc)))
+            self.prev_body_q4_11[c] = b
+            self.prev_wheel_q4_11[c] = w
+            if w >= clipw or w <= -clipw or b >= clipb or b <= -clipb or flat:
                 gate[c] = True
                 self.rough_hold[c] = cal.rough_ticks_hold
             elif self.rough_hold[c]:
