@@ -8,7 +8,9 @@ alike, so ``health = Ks * theta_D / theta_X / c0`` is independent of load. Every
 and the body acceleration pass the same band-pass ``L = LP * HP1**4``; the spring,
 linear-damper and top-mount regressors are exact filters of the measured relative
 acceleration (``X = LP HP1^2 I^2 a_rel``, differences of ``X``), only the nonlinear damper
-remainder and the friction sign come from a separately integrated velocity.
+remainder and the friction sign come from a separately integrated velocity. The damper and
+friction regressors then pass the nominal top-mount bush lead-lag (the bush in series with
+the damper), so the top-mount term only carries what the nominal bush gets wrong.
 See docs/estimator.md for the derivation, formats and cost.
 """
 
@@ -115,10 +117,10 @@ class DamperEstimator:
         self.lp_f = [BiquadCascadeDf1Q31(coeffs, self.sat[c]) for c in range(N_CORNERS)]
         self.bp_y = [[0] * 8 for _ in range(2)]
         self.lp_y = [BiquadCascadeDf1Q31(coeffs, self.sat[2 * a]) for a in range(2)]
-        # Normal equations per axle.
         # Top-mount bush in series with the damper: the damper and friction regressors pass
         # the nominal bush lead-lag (first order, Q30); per corner x[n-1], y[n-1] of each.
         self.bush_s32 = [[0, 0, 0, 0] for _ in range(N_CORNERS)]  # damper x1 y1, friction x1 y1
+        # Normal equations per axle.
         self.rr = [[0] * N_TRI for _ in range(2)]
         self.ry = [[0] * N_REGRESSORS for _ in range(2)]
         self.n_acc = [0, 0]  # accumulated samples since the last solve
