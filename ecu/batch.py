@@ -75,6 +75,15 @@ def _biquad(x, st, co, shift, sat, c):
 
 
 @njit(cache=True, inline="always")
+def _raise_to_load(h_q15, load_kg, ms_kg, st, c):
+    """estimator._raise_to_load: h * load / ms (Q15 factor, rounded) when 0 < ms < load."""
+    if not 0 < ms_kg < load_kg:
+        return h_q15
+    h_q15 = (h_q15 * _div_sat32(load_kg, ms_kg, 15, st, c, False) + (1 << 14)) >> 15
+    return 65535 if h_q15 > 65535 else h_q15
+
+
+@njit(cache=True, inline="always")
 def _bush(x, st, j, cs, sat, c):
     """DamperEstimator._bush: the first-order Q30 section, state st[j] = x1, st[j+1] = y1."""
     y = _sat32((cs[24] * x + cs[25] * st[j] + cs[26] * st[j + 1] + (1 << 29)) >> 30, sat, c)
@@ -487,18 +496,8 @@ def _solve_nb(ax, rr, ry, cnt2, cnt4, vms, sat, cs, flag):
             ms_kg = (ms_q4 + 8) >> 4 if ms_q4 > 0 else 0
             ms_kg = ms_kg if ms_kg < 0x7FFF else 0x7FFF
             c4[8, c] = ms_kg
-            h_raw = hq
-            floor = cs[16 + c]
-            if 0 < ms_kg < floor:
-                fq = _div_sat32(floor, ms_kg, 15, st, c, False)
-                hq = (hq * fq + (1 << 14)) >> 15
-                hq = 65535 if hq > 65535 else hq
-            hw = h_raw
-            ref = cs[20 + c]
-            if 0 < ms_kg < ref:
-                fq = _div_sat32(ref, ms_kg, 15, st, c, False)
-                hw = (hw * fq + (1 << 14)) >> 15
-                hw = 65535 if hw > 65535 else hw
+            hw = _raise_to_load(hq, cs[20 + c], ms_kg, st, c)
+            hq = _raise_to_load(hq, cs[16 + c], ms_kg, st, c)
             c4[3, c] = hq
             if c4[7, c] == 0:
                 c4[9, c] = ms_kg
@@ -541,16 +540,16 @@ def _kernel(k, phase, t_end, body_in, wheel_in, ok_in,
     (bp_shift, ins, lp_shift, vsh_final, gear_ticks, rx, rd, rf, ra, lim, fric_gain,
      period, warmup, holdoff_t, stop_holdoff_t, load_gate_min, stop_margin, clipw, clipb,
      vrel_min, vrel_shift, vrel_gain, worn, okq, conf_min, rough_hold_t, rough_stop_frac,
-     _ms_min, _ms_max, need_complete) = (
+     need_complete) = (
         ci[0], ci[1], ci[2], ci[3], ci[4], ci[5], ci[6], ci[7], ci[8], ci[9], ci[10],
         ci[11], ci[12], ci[13], ci[14], ci[15], ci[16], ci[17], ci[18], ci[19], ci[20],
-        ci[21], ci[22], ci[23], ci[24], ci[25], ci[26], ci[27], ci[28], ci[29])
+        ci[21], ci[22], ci[23], ci[24], ci[25], ci[26], ci[27])
     (lost_ticks, e2e_window, e2e_max_invalid, stuck_ticks, sat_level, level_log2,
      level_tol) = (ps[0], ps[1], ps[2], ps[3], ps[4], ps[5], ps[6])
     kb = bp_shift
     half = 1 << (kb - 1)
-    nrem = ci[30]
-    flatc = ci[32]
+    nrem = ci[28]
+    flatc = ci[30]
     phi = np.empty(10, np.int64)
     # cnt2 rows: n_acc, holdoff, valid_ticks; cnt4 rows: rough_hold, stop_ticks, stop_frac,
     # health, h_ema, hw_ema, spread, n_est, ms_est, ms_gate, conf, vrel_rms, verdict, state,
@@ -787,7 +786,7 @@ def _kernel(k, phase, t_end, body_in, wheel_in, ok_in,
                 if cnt2[2, ax] < 0x7FFFFFFF:
                     cnt2[2, ax] += 1
             if ticks % period == ax * (period >> 1):
-                if ci[31]:  # python_solve: every window end through the streaming code
+                if ci[29]:  # python_solve: every window end through the streaming code
                     return k, ax
                 _solve_nb(ax, rr, ry, cnt2, cnt4, vms, sat, cs, flag)
                 if flag[0]:  # leaves int64 somewhere: the caller runs the Python solve
@@ -919,7 +918,7 @@ class BatchEcu:
             cal.stop_holdoff_ticks, cal.load_gate_min_est, cal.stop_margin_q8x,
             cal.wheel_clip_raw, cal.body_clip_raw, cal.vrel_min_q8v, cal.vrel_rms_shift,
             cal.vrel_out_gain_q16, cal.worn_q15, cal.ok_q15, cal.conf_min_halfpct,
-            cal.rough_ticks_hold, cal.rough_stop_frac_q15, 0, 0,  # (per-corner ms limits: rem)
+            cal.rough_ticks_hold, cal.rough_stop_frac_q15,
             1 if core.dtc.config.damper_requires_sensor_tests_complete else 0, nrem,
             1 if python_solve else 0, cal.flat_clip_min_raw],
             dtype=np.int64)
