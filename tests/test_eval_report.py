@@ -61,3 +61,28 @@ def test_a_false_dtc_fails_the_target() -> None:
     assert not rep["targets"]["zero_false_service"]["pass"]
     assert rep["false_alarms"]["runs"] == ["r"]
     assert rep["worst_runs"][0]["false_dtc"]
+
+
+def test_detection_and_error_split_by_load_envelope_and_stop_clearance(tmp_path: Path) -> None:
+    # Rear loads count at their front equivalent, load * 566 / 480: 542 kg -> 639.1 kg
+    # (inside 500-640), 543 kg -> 640.3 kg (outside); the front's 640 kg edge is inside.
+    a = _run("a", "B", (0.6, 1.0, 0.7, 1.0), [OK, OK, WORN, OK], [0.9, 1.0, 0.7, 1.0],
+             [None, None, 800, None], [1.0] * 4)
+    b = _run("b", "C", (1.0, 0.7, 1.0, 0.5), [OK, WORN, OK, OK], [1.0, 0.72, 1.0, 0.8],
+             [None, 900, None, None], [1.0] * 4)
+    a["spec"].update(load_front_kg=700.0, load_rear_kg=542.0)
+    b["spec"].update(load_front_kg=640.0, load_rear_kg=543.0)
+    rep = report.build([a, b], {"suite": "test", "command": "x", "date": "today"})
+    inside, outside = rep["detection_by_load_envelope"].values()
+    assert (inside["corners"], inside["detected"]) == (2, 2)  # a RL, b FR
+    assert (outside["corners"], outside["detected"]) == (2, 0)  # a FL (700 kg), b RR
+    # Static clearance = 27 mm free travel - sag on the nominal spring: a's front corners
+    # (700 kg) rest 19.93 mm into the bumper; 542 / 543 kg rears and 640 kg fronts keep
+    # 3.61 / 3.24 / 1.08 mm. Every damper (all have an estimate) is grouped.
+    groups = rep["error_by_stop_clearance"]
+    assert list(groups) == ["on the stop (< 0 mm)", "0-7 mm"]
+    assert groups["on the stop (< 0 mm)"]["corners"] == 2  # a FL, a FR
+    assert groups["0-7 mm"]["corners"] == 6
+    text = report.write(rep, [a, b], tmp_path / "out").read_text()
+    assert "| front-equivalent load 500-640 kg | 2 | 2 | 1.000 |" in text
+    assert "By static clearance to the bumpstop:" in text

@@ -10,6 +10,7 @@ alarms per 1,000 h, the confusion table of verdicts against truth.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Sequence
+from itertools import pairwise
 from typing import Any
 
 import numpy as np
@@ -144,6 +145,38 @@ def stop_clearance_mm(spec: dict[str, Any], corner: str) -> float:
     return round(1000.0 * (BumpstopParams().free_travel_m - sag_m), 2)
 
 
+#: Issue #4's front load range (kg); rear corners are compared at the same load relative to
+#: their design mass (`front_equivalent_load_kg`).
+ECU_LOAD_ENVELOPE_KG = (500.0, 640.0)
+#: Static-clearance groups (mm) for the error and detection tables, lower edges.
+CLEARANCE_BIN_EDGES_MM = (0.0, 7.0, 15.0, 25.0)
+
+
+def front_equivalent_load_kg(spec: dict[str, Any], corner: str) -> float:
+    """Ground truth: the corner's sprung load, scaled at the rear by the design masses
+    (566 / 480) to the front load it corresponds to (the campaign draws both that way)."""
+    from plant.params import FRONT_CORNER, REAR_CORNER
+
+    front = corner.startswith("F")
+    base = FRONT_CORNER if front else REAR_CORNER
+    load = spec.get("load_front_kg" if front else "load_rear_kg") or base.ms_kg
+    return round(float(load) * FRONT_CORNER.ms_kg / base.ms_kg, 1)
+
+
+def clearance_bin(clearance_mm: float) -> str:
+    """The static-clearance group of a corner ('on the stop', '0-7 mm', ..., '>= 25 mm')."""
+    edges = CLEARANCE_BIN_EDGES_MM
+    if clearance_mm < edges[0]:
+        return "on the stop (< 0 mm)"
+    for lo, hi in pairwise(edges):
+        if clearance_mm < hi:
+            return f"{lo:g}-{hi:g} mm"
+    return f">= {edges[-1]:g} mm"
+
+
+CLEARANCE_BINS = tuple(clearance_bin(mm) for mm in (-1.0, *CLEARANCE_BIN_EDGES_MM))
+
+
 def corner_rows(results: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
     """One flat row per corner of each run (run fields + corner metrics)."""
     rows = []
@@ -151,9 +184,14 @@ def corner_rows(results: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
         spec, m = r["spec"], r["metrics"]
         for cm in m["corners"]:
             clearance = stop_clearance_mm(spec, cm["corner"])
+            load_eq = front_equivalent_load_kg(spec, cm["corner"])
+            lo, hi = ECU_LOAD_ENVELOPE_KG
             rows.append({**cm, "run_id": r["run_id"], "road_class": spec["road_class"],
                          "stop_clearance_mm": clearance,
                          "near_stop": clearance < NEAR_STOP_MM,
+                         "clearance_bin": clearance_bin(clearance),
+                         "load_front_equiv_kg": load_eq,
+                         "in_load_envelope": lo <= load_eq <= hi,
                          "speed_bin": speed_bin(spec), "tag": spec["tag"], "model": spec["model"],
                          "distance_km": m["distance_km"], "driving_s": m["driving_s"],
                          "duration_s": m["duration_s"], "command": r.get("command", "")})
@@ -164,8 +202,10 @@ SPEED_BINS = ("20-60", "60-100", "100-140", "stop-and-go")
 
 
 def group_order(g: str) -> tuple[int, str]:
-    """Speed bins in speed order, anything else alphabetically."""
-    return (SPEED_BINS.index(g), g) if g in SPEED_BINS else (-1, g)
+    """Speed and clearance bins in their order, anything else alphabetically."""
+    if g in SPEED_BINS:
+        return (SPEED_BINS.index(g), g)
+    return (CLEARANCE_BINS.index(g), g) if g in CLEARANCE_BINS else (-1, g)
 
 
 def _q(x: Sequence[float], q: float) -> float | None:

@@ -56,6 +56,9 @@ def build(results: Sequence[dict[str, Any]], meta: dict[str, Any]) -> dict[str, 
     det = metrics.detection_target(rows)
     det_free = metrics.detection_target([r for r in rows if not r["near_stop"]])
     det_near = metrics.detection_target([r for r in rows if r["near_stop"]])
+    lo, hi = metrics.ECU_LOAD_ENVELOPE_KG
+    det_env = metrics.detection_target([r for r in rows if r["in_load_envelope"]])
+    det_out = metrics.detection_target([r for r in rows if not r["in_load_envelope"]])
     fa = metrics.false_alarms(rows)
     healthy = [r for r in rows if r["health_true"] >= metrics.HEALTHY_MIN - 1e-9]
     worn = [r for r in rows if r["health_true"] <= metrics.WORN_MAX + 1e-9]
@@ -92,11 +95,15 @@ def build(results: Sequence[dict[str, Any]], meta: dict[str, Any]) -> dict[str, 
         "error_all": err_all,
         "error_by_road_class": err_class,
         "error_by_speed": err_speed,
+        "error_by_stop_clearance": metrics.error_by(valid_rows, lambda r: r["clearance_bin"]),
         "detection_curve": metrics.detection_curve(rows),
         "detection_target": det,
         "detection_by_stop_clearance": {
             f"clearance >= {metrics.NEAR_STOP_MM:g} mm": det_free,
             f"clearance < {metrics.NEAR_STOP_MM:g} mm": det_near},
+        "detection_by_load_envelope": {
+            f"front-equivalent load {lo:g}-{hi:g} kg": det_env,
+            "lighter or heavier": det_out},
         "false_alarms": fa,
         "confusion": metrics.confusion(rows),
         "no_verdict": metrics.no_verdict(rows),
@@ -169,7 +176,10 @@ def markdown(rep: dict[str, Any], figures: dict[str, str]) -> str:
           f"({e['with_estimate']} of {e['corners']} with a final estimate); every valid 1 s "
           f"sample: p50 {_f(e['samples_p50'])}, p95 {_f(e['samples_p95'])} "
           f"({e['samples']} samples).", ""]
-    for title, key in (("road class", "error_by_road_class"), ("speed (km/h)", "error_by_speed")):
+    for title, key in (("road class", "error_by_road_class"), ("speed (km/h)", "error_by_speed"),
+                       ("static clearance to the bumpstop", "error_by_stop_clearance")):
+        if key not in rep:
+            continue
         L += [f"By {title}:", ""]
         L += _table([title, "dampers", "with estimate", "final p50", "final p95",
                      "samples p50", "samples p95"],
@@ -198,6 +208,15 @@ def markdown(rep: dict[str, Any], figures: dict[str, str]) -> str:
                      "probability", "distance p50 (km)"],
                     [[k, v["corners"], v["detected"], v["probability"], v["distance_p50_km"]]
                      for k, v in rep["detection_by_stop_clearance"].items()])
+    if "detection_by_load_envelope" in rep:
+        lo, hi = metrics.ECU_LOAD_ENVELOPE_KG
+        L += [f"Inside and outside the ECU requirement's load range ({lo:g}-{hi:g} kg "
+              "front; a rear corner counts by its load scaled by the design masses, 566 / "
+              "480 kg):", ""]
+        L += _table(["sprung load", "dampers h <= 0.75 (A-D)", "detected <= 10 km",
+                     "probability", "distance p50 (km)"],
+                    [[k, v["corners"], v["detected"], v["probability"], v["distance_p50_km"]]
+                     for k, v in rep["detection_by_load_envelope"].items()])
     fa = rep["false_alarms"]
     L += ["## False alarms (true health >= 0.9)", "",
           f"{fa['false_dtcs']} false service-damper DTCs on {fa['healthy_corners']} healthy "
