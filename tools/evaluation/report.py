@@ -200,23 +200,21 @@ def markdown(rep: dict[str, Any], figures: dict[str, str]) -> str:
                   v["distance_p50_km"], v["distance_p90_km"]]
                  for v in rep["detection_curve"].values()])
     L += [f"![detection]({figures['detection']})", ""]
-    if "detection_by_stop_clearance" in rep:
-        L += ["By the corner's static clearance to its jounce bumper (ground truth, from the "
-              "run's load and spring: a heavy corner near or on its bumpstop may get no "
-              "verdict, never a false one):", ""]
-        L += _table(["static clearance", "dampers h <= 0.75 (A-D)", "detected <= 10 km",
-                     "probability", "distance p50 (km)"],
-                    [[k, v["corners"], v["detected"], v["probability"], v["distance_p50_km"]]
-                     for k, v in rep["detection_by_stop_clearance"].items()])
-    if "detection_by_load_envelope" in rep:
-        lo, hi = metrics.ECU_LOAD_ENVELOPE_KG
-        L += [f"Inside and outside the ECU requirement's load range ({lo:g}-{hi:g} kg "
-              "front; a rear corner counts by its load scaled by the design masses, 566 / "
-              "480 kg):", ""]
-        L += _table(["sprung load", "dampers h <= 0.75 (A-D)", "detected <= 10 km",
-                     "probability", "distance p50 (km)"],
-                    [[k, v["corners"], v["detected"], v["probability"], v["distance_p50_km"]]
-                     for k, v in rep["detection_by_load_envelope"].items()])
+    lo, hi = metrics.ECU_LOAD_ENVELOPE_KG
+    for key, group, intro in (
+            ("detection_by_stop_clearance", "static clearance",
+             "By the corner's static clearance to its jounce bumper (ground truth, from the "
+             "run's load and spring: a heavy corner near or on its bumpstop may get no "
+             "verdict, never a false one):"),
+            ("detection_by_load_envelope", "sprung load",
+             f"Inside and outside the ECU requirement's load range ({lo:g}-{hi:g} kg front; a "
+             "rear corner counts by its load scaled by the design masses, 566 / 480 kg):")):
+        if key in rep:
+            L += [intro, ""]
+            L += _table([group, "dampers h <= 0.75 (A-D)", "detected <= 10 km",
+                         "probability", "distance p50 (km)"],
+                        [[k, v["corners"], v["detected"], v["probability"],
+                          v["distance_p50_km"]] for k, v in rep[key].items()])
     fa = rep["false_alarms"]
     L += ["## False alarms (true health >= 0.9)", "",
           f"{fa['false_dtcs']} false service-damper DTCs on {fa['healthy_corners']} healthy "
