@@ -20,6 +20,7 @@ import argparse
 import dataclasses
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -31,8 +32,9 @@ from tools.evaluation.campaign import ecu_view, suite_runs  # noqa: E402
 from tools.evaluation.ecurun import _counts, load_calibration  # noqa: E402
 
 DEFAULT_RUNS = "full-047,full-068,full-101,full-103"
-CASES = (("as drawn", {}), ("no extra noise", {"extra_noise_counts": 0.0}),
-         ("no extra offset", {"extra_bias_counts": 0.0}))
+CASES: tuple[tuple[str, dict[str, Any]], ...] = (
+    ("as drawn", {}), ("no extra noise", {"extra_noise_counts": 0.0}),
+    ("no extra offset", {"extra_bias_counts": 0.0}))
 
 
 def main(argv: list[str] | None = None) -> int:
