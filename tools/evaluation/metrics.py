@@ -131,15 +131,23 @@ def speed_bin(spec: dict[str, Any]) -> str:
 NEAR_STOP_MM = 7.0  # static clearance to the jounce bumper below this: "near the stop"
 
 
+def _corner_load(spec: dict[str, Any], corner: str) -> tuple[float, Any]:
+    """The run's sprung load on `corner` (kg; its design mass if the run leaves it unset)
+    and the corner's design parameters (plant.params.CornerParams)."""
+    from plant.params import FRONT_CORNER, REAR_CORNER
+
+    base = FRONT_CORNER if corner.startswith("F") else REAR_CORNER
+    key = "load_front_kg" if corner.startswith("F") else "load_rear_kg"
+    return float(spec.get(key) or base.ms_kg), base
+
+
 def stop_clearance_mm(spec: dict[str, Any], corner: str) -> float:
     """Ground truth: the corner's static clearance to its jounce bumper (mm; negative =
     resting on it, read off the spring alone), from the run's load and spring tolerance."""
-    from plant.params import FRONT_CORNER, REAR_CORNER, BumpstopParams
+    from plant.params import BumpstopParams
 
-    front = corner.startswith("F")
-    base = FRONT_CORNER if front else REAR_CORNER
-    load = spec.get("load_front_kg" if front else "load_rear_kg") or base.ms_kg
-    ks = base.ks_n_per_m * float(spec.get("spring_scale_front" if front
+    load, base = _corner_load(spec, corner)
+    ks = base.ks_n_per_m * float(spec.get("spring_scale_front" if corner.startswith("F")
                                           else "spring_scale_rear", 1.0) or 1.0)
     sag_m = (load - base.ms_kg) * 9.80665 / ks
     return round(1000.0 * (BumpstopParams().free_travel_m - sag_m), 2)
@@ -155,12 +163,10 @@ CLEARANCE_BIN_EDGES_MM = (0.0, 7.0, 15.0, 25.0)
 def front_equivalent_load_kg(spec: dict[str, Any], corner: str) -> float:
     """Ground truth: the corner's sprung load, scaled at the rear by the design masses
     (566 / 480) to the front load it corresponds to (the campaign draws both that way)."""
-    from plant.params import FRONT_CORNER, REAR_CORNER
+    from plant.params import FRONT_CORNER
 
-    front = corner.startswith("F")
-    base = FRONT_CORNER if front else REAR_CORNER
-    load = spec.get("load_front_kg" if front else "load_rear_kg") or base.ms_kg
-    return round(float(load) * FRONT_CORNER.ms_kg / base.ms_kg, 1)
+    load, base = _corner_load(spec, corner)
+    return round(load * FRONT_CORNER.ms_kg / base.ms_kg, 1)
 
 
 def clearance_bin(clearance_mm: float) -> str:
@@ -180,12 +186,12 @@ CLEARANCE_BINS = tuple(clearance_bin(mm) for mm in (-1.0, *CLEARANCE_BIN_EDGES_M
 def corner_rows(results: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
     """One flat row per corner of each run (run fields + corner metrics)."""
     rows = []
+    lo, hi = ECU_LOAD_ENVELOPE_KG
     for r in results:
         spec, m = r["spec"], r["metrics"]
         for cm in m["corners"]:
             clearance = stop_clearance_mm(spec, cm["corner"])
             load_eq = front_equivalent_load_kg(spec, cm["corner"])
-            lo, hi = ECU_LOAD_ENVELOPE_KG
             rows.append({**cm, "run_id": r["run_id"], "road_class": spec["road_class"],
                          "stop_clearance_mm": clearance,
                          "near_stop": clearance < NEAR_STOP_MM,
