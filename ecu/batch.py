@@ -545,7 +545,8 @@ def _kernel(k, phase, t_end, body_in, wheel_in, ok_in,
         ci[11], ci[12], ci[13], ci[14], ci[15], ci[16], ci[17], ci[18], ci[19], ci[20],
         ci[21], ci[22], ci[23], ci[24], ci[25], ci[26], ci[27])
     (lost_ticks, e2e_window, e2e_max_invalid, stuck_ticks, sat_level, level_log2,
-     level_tol) = (ps[0], ps[1], ps[2], ps[3], ps[4], ps[5], ps[6])
+     level_tol, clip_min, level_clip_log2) = (ps[0], ps[1], ps[2], ps[3], ps[4], ps[5], ps[6],
+                                              ps[7], ps[8])
     kb = bp_shift
     half = 1 << (kb - 1)
     nrem = ci[28]
@@ -565,7 +566,8 @@ def _kernel(k, phase, t_end, body_in, wheel_in, ok_in,
                 xs[0, c] = cnt4[14, c]
                 xs[1, c] = cnt4[15, c]
             # ---- PlausibilityBank.step (raw inputs); chan rows per corner*2+ch:
-            # last_raw, run, level_sum, level_count; frm per corner: missing, e2e_ticks, inv
+            # last_raw, run, level_sum, level_count, level_clipped; frm per corner: missing,
+            # e2e_ticks, inv
             for c in range(4):
                 if ok_in[k, c]:
                     for ch in range(2):
@@ -618,15 +620,22 @@ def _kernel(k, phase, t_end, body_in, wheel_in, ok_in,
                     sens[c, 3 + 3 * ch] = 2 if (raw >= sat_level or raw <= -sat_level) else 1
                     chan[r, 2] += raw
                     chan[r, 3] += 1
+                    mag = -raw if raw < 0 else raw
+                    if (mag >= sat_level or (chan[r, 1] > 0 and mag >= clip_min)) \
+                            and chan[r, 4] < 0xFFFF:
+                        chan[r, 4] += 1
                     lv = 0
                     if chan[r, 3] >= (1 << level_log2):
                         mean = (chan[r, 2] + (1 << (level_log2 - 1))) >> level_log2
+                        too_clipped = chan[r, 4] > (1 << (level_log2 - level_clip_log2))
                         chan[r, 2] = 0
                         chan[r, 3] = 0
-                        dev = mean - 2048
-                        if dev < 0:
-                            dev = -dev
-                        lv = 2 if dev > level_tol else 1
+                        chan[r, 4] = 0
+                        if not too_clipped:
+                            dev = mean - 2048
+                            if dev < 0:
+                                dev = -dev
+                            lv = 2 if dev > level_tol else 1
                     sens[c, 4 + 3 * ch] = lv
             # ---- DamperEstimator.step: per corner
             sc[0] += 1
@@ -910,7 +919,8 @@ class BatchEcu:
             raise ValueError("batch ECU: only the default plausibility parameters")
         self.ps = np.array([pp.lost_ticks, pp.e2e_window_ticks, pp.e2e_max_invalid,
                             pp.stuck_ticks, pp.sat_level_q4_11, pp.level_window_log2,
-                            pp.level_tol_q4_11], dtype=np.int64)
+                            pp.level_tol_q4_11, pp.clip_min_q4_11,
+                            pp.level_max_clipped_log2], dtype=np.int64)
         self.ci = np.array([
             cal.bp_shift, cal.in_shift, shift, cal.vel_shift_final, cal.vel_gear_ticks,
             cal.reg_shift_x, cal.reg_shift_d, cal.reg_shift_f, cal.reg_shift_a, cal.reg_limit,
@@ -974,7 +984,7 @@ class BatchEcu:
         self.cnt4[14] = core._last_body
         self.cnt4[15] = core._last_wheel
         self.sat = np.array([s.count for s in est.sat], dtype=i64)
-        self.chan = z((8, 4), i64)
+        self.chan = z((8, 5), i64)
         self.frm = z((4, 3), i64)
         self._dtc_from_manager(core.dtc)
 

@@ -109,6 +109,11 @@ def test_batch_equals_streaming_on_pathological_inputs(
     rng = np.random.default_rng(42)
     n = len(body)
     ok = np.ones((n, 4), dtype=bool)
+    # a +-8 g wheel sensor clipped at its rails through the first two level windows
+    # (NOT_COMPLETE there, where the window means alone would fail the level test)
+    t = np.arange(4500) / 200.0
+    wheel[:4500, 3] = np.clip(np.rint(2048 + 20000 * np.sin(2 * np.pi * 9.3 * t)), -16384,
+                              16384)
     wheel[3000:3400, 0] = 32767  # full scale, both signs, body and wheel
     wheel[3400:3500, 0] = -32768
     body[5000:5300, 1] = -32768

@@ -104,6 +104,42 @@ def test_static_level_window(mean: int, expect: int) -> None:
     assert out[-1][0][W_LVL] == PP
 
 
+def _clipped_wheel(n: int, amp: float, rng: np.random.Generator) -> np.ndarray:
+    """A +-8 g wheel sensor (clips at +-16384 counts) on a road that drives it past its range:
+    a 9.3 Hz swing of `amp` counts around +1 g, flat at the rails like a real clipped part."""
+    t = np.arange(n) / 200.0
+    x = 2048 + amp * np.sin(2 * np.pi * 9.3 * t) + rng.normal(0.0, 30.0, n)
+    return np.clip(np.rint(x), -16384, 16384).astype(int)
+
+
+def test_level_window_with_clipped_samples_is_not_judged() -> None:
+    # A healthy sensor whose true mean is +1 g, clipped more on its top rail than on its
+    # bottom one: the clipped mean is well off +1 g, yet nothing is wrong with the part.
+    rng = np.random.default_rng(8)
+    n = 1 << 11
+    wheel = _noise(rng, n)
+    wheel[:, 1] = _clipped_wheel(n, 20000.0, rng)
+    assert abs(wheel[:, 1].mean() - 2048) > 512  # the old rule would prefail this window
+    out = _run(PlausibilityBank(), _noise(rng, n), wheel, np.ones((n, 4), bool))
+    assert out[-1][1][W_LVL] == NC
+    assert out[-1][0][W_LVL] == PP
+    assert not any(o[1][W_STUCK] == PF or o[1][W_SAT] == PF for o in out)
+
+
+def test_level_window_with_a_few_clips_is_still_judged() -> None:
+    # 2**-6 of the window (32 samples) may be clipped; an implausible level with a short
+    # clipped burst (a pothole) still prefails.
+    rng = np.random.default_rng(9)
+    n = 1 << 11
+    wheel = _noise(rng, n, mean=-2048)  # inverted sensor: -1 g at rest
+    wheel[100:130, 2] = 16384  # 30 samples at the rail: 29 flat repeats
+    out = _run(PlausibilityBank(), _noise(rng, n), wheel, np.ones((n, 4), bool))
+    assert out[-1][2][W_LVL] == PF
+    wheel[100:140, 2] = 16384  # 39 repeats: too many to judge the window
+    out = _run(PlausibilityBank(), _noise(rng, n), wheel, np.ones((n, 4), bool))
+    assert out[-1][2][W_LVL] == NC
+
+
 def test_params_validation() -> None:
     with pytest.raises(ValueError):
         PlausibilityParams(lost_ticks=0)
@@ -111,6 +147,10 @@ def test_params_validation() -> None:
         PlausibilityParams(e2e_max_invalid=200, e2e_window_ticks=200)
     with pytest.raises(ValueError):
         PlausibilityParams(level_window_log2=20)
+    with pytest.raises(ValueError):
+        PlausibilityParams(level_window_log2=8, level_max_clipped_log2=9)
+    with pytest.raises(ValueError):
+        PlausibilityParams(clip_min_q4_11=0)
 
 
 @pytest.mark.parametrize("fault", ["lost", "stuck", "saturated", "inverted"])

@@ -29,6 +29,12 @@ class PlausibilityParams:
     - ``sat_level_q4_11``: ``|raw| >= this`` counts as saturated (default: full scale).
     - ``level_window_log2``: the static-level window is ``2**n`` valid samples (mean by shift);
       ``level_tol_q4_11``: allowed ``|mean - 1 g|``.
+    - ``clip_min_q4_11``: a valid sample that repeats the previous one exactly at
+      ``|raw| >= this`` is a clip (the flat top of a sensor at its range, whatever the range;
+      the estimator's ``flat_clip_min_raw`` rule), as is a saturated sample.
+    - ``level_max_clipped_log2``: a level window with more than ``2**-n`` of its samples
+      clipped is not judged (NOT_COMPLETE): a clipped signal's mean is not its mean, and a
+      rough road clips a small-range sensor on one side more than on the other.
     """
 
     lost_ticks: int = 20
@@ -38,6 +44,8 @@ class PlausibilityParams:
     sat_level_q4_11: int = Q15_MAX
     level_window_log2: int = 11
     level_tol_q4_11: int = 512
+    clip_min_q4_11: int = 8191
+    level_max_clipped_log2: int = 6
 
     def __post_init__(self) -> None:
         if not 1 <= self.lost_ticks <= U16_MAX:
@@ -54,18 +62,25 @@ class PlausibilityParams:
             raise ValueError(f"level_window_log2 must be 4..16, got {self.level_window_log2}")
         if not 0 < self.level_tol_q4_11 <= Q15_MAX:
             raise ValueError(f"level_tol_q4_11 must be 1..32767, got {self.level_tol_q4_11}")
+        if not 1 <= self.clip_min_q4_11 <= Q15_MAX:
+            raise ValueError(f"clip_min_q4_11 must be 1..32767, got {self.clip_min_q4_11}")
+        if not 0 <= self.level_max_clipped_log2 <= self.level_window_log2:
+            raise ValueError("level_max_clipped_log2 must be 0..level_window_log2, got "
+                             f"{self.level_max_clipped_log2}")
 
 
 class ChannelMonitor:
     """Stuck, saturated and static-level monitors of one accelerometer channel.
 
-    State: last raw (s16), unchanged-run length (u16, saturating), level sum and count.
+    State: last raw (s16), unchanged-run length (u16, saturating), level sum, count and
+    clipped count (u16: at most one window, 2**16 samples, minus one is ever counted).
 
     Scaling and overflow: the level sum of ``2**n`` int16 samples needs ``16 + n`` bits
     (at most 32 for n <= 16), held in a 64-bit accumulator; the mean is a rounding shift.
     """
 
-    __slots__ = ("params", "last_raw_s16", "run_u16", "level_sum_s64", "level_count_u32")
+    __slots__ = ("params", "last_raw_s16", "run_u16", "level_sum_s64", "level_count_u32",
+                 "level_clipped_u16")
 
     def __init__(self, params: PlausibilityParams) -> None:
         self.params = params
@@ -73,6 +88,7 @@ class ChannelMonitor:
         self.run_u16 = 0
         self.level_sum_s64 = 0
         self.level_count_u32 = 0
+        self.level_clipped_u16 = 0
 
     def update_run(self, raw_s16: int) -> None:
         if raw_s16 == self.last_raw_s16:
@@ -89,16 +105,30 @@ class ChannelMonitor:
         lvl = self.params.sat_level_q4_11
         return _PF if raw_s16 >= lvl or raw_s16 <= -lvl else _PP
 
+    def clipped(self, raw_s16: int) -> bool:
+        """`raw_s16` (already passed to `update_run`) is saturated or a flat-top repeat."""
+        p = self.params
+        mag = -raw_s16 if raw_s16 < 0 else raw_s16
+        return mag >= p.sat_level_q4_11 or (self.run_u16 > 0 and mag >= p.clip_min_q4_11)
+
     def level(self, raw_s16: int) -> int:
-        """Add one sample; at each full window, compare the mean with +1 g."""
+        """Add one sample; at each full window, compare the mean with +1 g (windows with too
+        many clipped samples: NOT_COMPLETE)."""
+        p = self.params
         self.level_sum_s64 += raw_s16
         self.level_count_u32 += 1
-        n = self.params.level_window_log2
+        if self.clipped(raw_s16) and self.level_clipped_u16 < U16_MAX:
+            self.level_clipped_u16 += 1
+        n = p.level_window_log2
         if self.level_count_u32 < (1 << n):
             return _NC
         mean_q4_11 = rshift_round(self.level_sum_s64, n)
+        too_clipped = self.level_clipped_u16 > (1 << (n - p.level_max_clipped_log2))
         self.level_sum_s64 = 0
         self.level_count_u32 = 0
+        self.level_clipped_u16 = 0
+        if too_clipped:
+            return _NC
         dev = mean_q4_11 - ONE_G_Q4_11
         if dev < 0:
             dev = -dev
