@@ -165,7 +165,8 @@ def test_evaluation_run_ecu_batch_equals_streaming() -> None:
     seen_b: list[tuple[int, object]] = []
     stream = run_ecu(result, on_status=lambda k, o: seen.append((k, o)))
     batch = run_ecu(result, batch=True, on_status=lambda k, o: seen_b.append((k, o)))
-    for name in ("tick", "state", "health_q15", "confidence_halfpct", "damper_dtc_status"):
+    for name in ("tick", "state", "health_q15", "confidence_halfpct", "damper_dtc_status",
+                 "sensor_dtc_confirmed"):
         assert np.array_equal(getattr(stream, name), getattr(batch, name)), name
     assert seen == seen_b and len(seen) == 400
 

@@ -9,7 +9,7 @@ import numpy as np
 
 from plant.scenario import Scenario
 from plant.sim import run
-from tools.evaluation import campaign
+from tools.evaluation import campaign, metrics
 from tools.evaluation.ecurun import run_ecu, run_ecu_frames
 
 
@@ -20,9 +20,29 @@ def test_direct_feed_equals_frames_through_the_live_node() -> None:
     direct = run_ecu(result)
     framed = run_ecu_frames(result)
     assert direct.tick.shape == (300,)
-    for name in ("tick", "state", "health_q15", "confidence_halfpct", "damper_dtc_status"):
+    for name in ("tick", "state", "health_q15", "confidence_halfpct", "damper_dtc_status",
+                 "sensor_dtc_confirmed"):
         assert np.array_equal(getattr(direct, name), getattr(framed, name)), name
     assert (direct.state[-1] > 0).all()  # the estimator got past INIT: the test saw data
+
+
+def test_sensor_dtcs_reach_the_trace_on_every_path() -> None:
+    # Body RR mounted upside down: it reads -1 g at rest, so its static-level test fails
+    # (two 2048-sample windows, about 20 s); the other corners stay clean.
+    result = run(Scenario(road_class="B", speed_kph=60.0, duration_s=30.0, sensor="mems",
+                          seed=4))
+    result.body_raw["rr"] = (-result.body_raw["rr"].astype(np.int32)).clip(
+        -32768, 32767).astype(result.body_raw["rr"].dtype)
+    expect = [False, False, False, True]
+    for trace in (run_ecu(result), run_ecu(result, batch=True), run_ecu_frames(result)):
+        assert trace.sensor_dtc_confirmed is not None
+        assert trace.sensor_dtc_confirmed.tolist() == expect
+    m = metrics.run_metrics(run_ecu(result, batch=True), result.speed_kph, (1.0,) * 4)
+    assert [c["sensor_dtc"] for c in m["corners"]] == expect
+    rows = metrics.corner_rows([{"run_id": "r", "spec": {"road_class": "B",
+                                                         "speed_profile": "60", "tag": "mc",
+                                                         "model": "full"}, "metrics": m}])
+    assert metrics.sensor_dtcs(rows) == {"corners": 4, "with_sensor_dtc": 1, "runs": ["r"]}
 
 
 def test_perturbation_clips_offsets_and_is_seeded() -> None:

@@ -45,7 +45,9 @@ class EcuTrace:
 
     `tick` (n,), `state`, `health_q15`, `confidence_halfpct` (n, 4) ints as in
     DAMPER_STATUS; `damper_dtc_status` (n, 4) the status byte of each corner's service-damper
-    DTC. Row i is the status after stepping tick `tick[i]`.
+    DTC. Row i is the status after stepping tick `tick[i]`. `sensor_dtc_confirmed` (4,)
+    bool, if known: a sensor-plausibility DTC of the corner confirmed by the end of the log
+    (confirmedDTC stays set for the cycle, so the end tells about the whole log).
     """
 
     tick: np.ndarray
@@ -53,6 +55,7 @@ class EcuTrace:
     health_q15: np.ndarray
     confidence_halfpct: np.ndarray
     damper_dtc_status: np.ndarray
+    sensor_dtc_confirmed: np.ndarray | None = None
 
     @property
     def time_s(self) -> np.ndarray:
@@ -87,6 +90,20 @@ def damper_dtc_indices() -> tuple[int, ...]:
     from ecu.core.dtc import DTC_CODES, DtcKind, dtc_code
 
     return tuple(DTC_CODES.index(dtc_code(DtcKind.DAMPER, c)) for c in range(N_CORNERS))
+
+
+def sensor_dtc_indices() -> tuple[tuple[int, ...], ...]:
+    """Per corner, the indices in CoreOutput.dtc_codes of its sensor-plausibility DTCs."""
+    from ecu.core.dtc import DTC_CODES, SENSOR_KINDS, dtc_code
+
+    return tuple(tuple(DTC_CODES.index(dtc_code(k, c)) for k in SENSOR_KINDS)
+                 for c in range(N_CORNERS))
+
+
+def _sensor_confirmed(dtc_status: Sequence[int]) -> np.ndarray:
+    """(4,) bool from one full DTC status vector (CoreOutput.dtc_status order)."""
+    return np.array([any(int(dtc_status[i]) & CDTC for i in idx)
+                     for idx in sensor_dtc_indices()], dtype=bool)
 
 
 def default_core(calibration: Any = None) -> Any:
@@ -159,7 +176,8 @@ def run_ecu(result: Any, core: Any = None,
             rows.append(_row(out, dtc_idx))
             if on_status is not None:
                 on_status(k, out)
-    return _trace(rows_tick, rows)
+    sensor = _sensor_confirmed(out.dtc_status) if n else None
+    return _trace(rows_tick, rows, sensor)
 
 
 def _run_ecu_batch(result: Any, core: Any,
@@ -188,7 +206,8 @@ def _run_ecu_batch(result: Any, core: Any,
     t = np.array(rows_tick, dtype=np.int64)
     return EcuTrace(tick=t, state=out.state[t], health_q15=out.health_q15[t],
                     confidence_halfpct=out.confidence_halfpct[t],
-                    damper_dtc_status=out.dtc_status[t][:, dtc_idx])
+                    damper_dtc_status=out.dtc_status[t][:, dtc_idx],
+                    sensor_dtc_confirmed=_sensor_confirmed(out.dtc_status[-1]) if n else None)
 
 
 def _row(out: Any, dtc_idx: Sequence[int]) -> tuple[int, ...]:
@@ -201,11 +220,12 @@ def _row(out: Any, dtc_idx: Sequence[int]) -> tuple[int, ...]:
             st[dtc_idx[0]], st[dtc_idx[1]], st[dtc_idx[2]], st[dtc_idx[3]])
 
 
-def _trace(ticks: list[int], rows: list[tuple[int, ...]]) -> EcuTrace:
+def _trace(ticks: list[int], rows: list[tuple[int, ...]],
+           sensor_dtc_confirmed: np.ndarray | None) -> EcuTrace:
     a = np.array(rows, dtype=np.int64).reshape(-1, 4 * N_CORNERS)
     return EcuTrace(tick=np.array(ticks, dtype=np.int64), state=a[:, 0:4],
                     health_q15=a[:, 4:8], confidence_halfpct=a[:, 8:12],
-                    damper_dtc_status=a[:, 12:16])
+                    damper_dtc_status=a[:, 12:16], sensor_dtc_confirmed=sensor_dtc_confirmed)
 
 
 def run_ecu_frames(result: Any, core: Any = None) -> EcuTrace:
@@ -222,6 +242,8 @@ def run_ecu_frames(result: Any, core: Any = None) -> EcuTrace:
     dtc_id = codec.message("DTC_REPORT").frame_id
     dtc_idx = damper_dtc_indices()
     dtc_now = [0] * N_CORNERS
+    sensor_now: dict[int, int] = {}  # DTC index -> last reported status (sensor DTCs)
+    sensor_idx = {i for idx in sensor_dtc_indices() for i in idx}
     by_time: dict[float, list[int]] = {}  # sample time -> 16-int row being filled
     order: list[float] = []
     for msg in outputs:
@@ -235,7 +257,10 @@ def run_ecu_frames(result: Any, core: Any = None) -> EcuTrace:
             row[c], row[4 + c], row[8 + c] = sig["STATE"], sig["HEALTH"], sig["CONFIDENCE"]
         elif msg.arbitration_id == dtc_id and sig["DTC_INDEX"] in dtc_idx:
             dtc_now[dtc_idx.index(sig["DTC_INDEX"])] = sig["DTC_STATUS"]
+        elif msg.arbitration_id == dtc_id and sig["DTC_INDEX"] in sensor_idx:
+            sensor_now[int(sig["DTC_INDEX"])] = int(sig["DTC_STATUS"])
         if row is not None:
             row[12:16] = dtc_now
     ticks = [int(round(t / TICK_S)) for t in order]
-    return _trace(ticks, [tuple(by_time[t]) for t in order])
+    status = [sensor_now.get(i, 0) for i in range(max(sensor_idx) + 1)]
+    return _trace(ticks, [tuple(by_time[t]) for t in order], _sensor_confirmed(status))

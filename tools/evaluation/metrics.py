@@ -80,6 +80,7 @@ def corner_metrics(trace: Any, c: int, h_true: float, dist_at_row_km: np.ndarray
                round(float(est[i]), 4) if valid[i] else None] for i in idx]
     last_valid = np.flatnonzero(valid)
     final = float(est[last_valid[-1]]) if last_valid.size else None
+    sensor = getattr(trace, "sensor_dtc_confirmed", None)
     return {
         "corner": CORNERS[c], "health_true": h_true, "truth_class": truth_class(h_true),
         "final_state": _state_name(state[-1]) if t.size else "INIT",
@@ -94,6 +95,7 @@ def corner_metrics(trace: Any, c: int, h_true: float, dist_at_row_km: np.ndarray
         "detect_time_s": None if first is None else round(float(t[first]), 3),
         "detect_distance_km": None if first is None else round(float(dist_at_row_km[first]), 4),
         "false_dtc": bool(confirmed.any() and h_true >= HEALTHY_MIN - 1e-9),
+        "sensor_dtc": None if sensor is None else bool(sensor[c]),
         "state_time_s": state_time,
         "verdict": verdict,
         "series": series,
@@ -284,6 +286,15 @@ def false_alarms(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
             "per_1000_h": round(1000.0 * events / hours, 3) if hours else None,
             "per_1000_h_upper95": round(1000.0 * upper / hours, 3) if hours else None,
             "runs": sorted({r["run_id"] for r in rs if r["false_dtc"]})}
+
+
+def sensor_dtcs(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """Corners with a confirmed sensor-plausibility DTC (signal lost, E2E, stuck, saturated,
+    level): every one is false in a campaign, whose sensors never fail."""
+    known = [r for r in rows if r.get("sensor_dtc") is not None]
+    bad = [r for r in known if r["sensor_dtc"]]
+    return {"corners": len(known), "with_sensor_dtc": len(bad),
+            "runs": sorted({r["run_id"] for r in bad})}
 
 
 def confusion(rows: Sequence[dict[str, Any]]) -> dict[str, dict[str, int]]:

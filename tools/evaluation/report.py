@@ -105,6 +105,7 @@ def build(results: Sequence[dict[str, Any]], meta: dict[str, Any]) -> dict[str, 
             f"front-equivalent load {lo:g}-{hi:g} kg": det_env,
             "lighter or heavier": det_out},
         "false_alarms": fa,
+        "false_sensor_dtcs": metrics.sensor_dtcs(rows),
         "confusion": metrics.confusion(rows),
         "no_verdict": metrics.no_verdict(rows),
         "state_time_share": metrics.state_time_share(rows),
@@ -221,8 +222,13 @@ def markdown(rep: dict[str, Any], figures: dict[str, str]) -> str:
           f"dampers over {fa['corner_hours']:.2f} damper-hours of driving: "
           f"{_f(fa['per_1000_h'], 1)} per 1,000 h (95 % upper bound "
           f"{_f(fa['per_1000_h_upper95'], 1)} per 1,000 h)."
-          + (f" Runs: {', '.join(fa['runs'])}." if fa["runs"] else ""), "",
-          "## Verdicts against truth", "",
+          + (f" Runs: {', '.join(fa['runs'])}." if fa["runs"] else ""), ""]
+    sd = rep.get("false_sensor_dtcs")
+    if sd and sd["corners"]:
+        L += [f"Sensor-plausibility DTCs (no sensor of the campaign is faulty, so each is "
+              f"false): {sd['with_sensor_dtc']} of {sd['corners']} corners"
+              + (f", runs {', '.join(sd['runs'])}." if sd["runs"] else "."), ""]
+    L += ["## Verdicts against truth", "",
           "Verdict: 'service' if the DTC was confirmed, else the state held longest in the "
           f"last {metrics.VERDICT_WINDOW_S:g} s.", ""]
     verdicts = list(metrics.VERDICTS)
