@@ -408,3 +408,19 @@ def test_load_out_of_range_inhibits_only_while_failing() -> None:
     for _ in range(5):
         m.step(_damper(2, F), SENS_OK, (P,) * 4)
     assert m.status_of(DtcKind.DAMPER, 2) & TF
+
+
+def test_load_dtc_is_stored_without_the_amber_lamp() -> None:
+    """A car loaded beyond the calibrated range (a heavy corner on its bumpstop) gets no
+    damper verdict and a confirmed load DTC for the workshop, but no warning lamp for the
+    driver; a failed sensor test lights it (the damper monitor is then unavailable)."""
+    m = DtcManager()
+    m.start_operation_cycle()
+    for _ in range(3):
+        m.step(ALL_NC, SENS_OK, (F, F, P, P))
+    assert m.status_of(DtcKind.LOAD, 0) & CDTC and m.status_of(DtcKind.LOAD, 1) & CDTC
+    assert not m.status_of(DtcKind.LOAD, 0) & WIR and not m.amber_lamp()
+    for _ in range(300):
+        m.step(ALL_NC, _sensors_with(2, DtcKind.WHEEL_LEVEL, F), (F, F, P, P))
+    assert m.status_of(DtcKind.WHEEL_LEVEL, 2) & (CDTC | WIR) == CDTC | WIR
+    assert m.amber_lamp()

@@ -196,7 +196,9 @@ def default_config() -> DtcConfig:
     level = KindParams(  # per ~10 s window; 2 bad windows in a row
         DebounceParams(1, 1, 2, -2, jump_down=True), CycleParams(1, 3, 40)
     )
-    load = KindParams(DebounceParams(1, 1, 2, -2, jump_down=True), CycleParams(1, 3, 40))
+    load = KindParams(  # stored for the workshop, no lamp: a heavy load is not a fault
+        DebounceParams(1, 1, 2, -2, jump_down=True), CycleParams(1, 3, 40, warning_indicator=False)
+    )
     damper = KindParams(  # per estimator window verdict: net 3 worn windows, no jumps
         DebounceParams(1, 1, 3, -3), CycleParams(1, 3, 40)
     )
