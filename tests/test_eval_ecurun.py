@@ -21,7 +21,7 @@ def test_direct_feed_equals_frames_through_the_live_node() -> None:
     framed = run_ecu_frames(result)
     assert direct.tick.shape == (300,)
     for name in ("tick", "state", "health_q15", "confidence_halfpct", "damper_dtc_status",
-                 "sensor_dtc_confirmed"):
+                 "sensor_dtc_confirmed", "amber_lamp_final"):
         assert np.array_equal(getattr(direct, name), getattr(framed, name)), name
     assert (direct.state[-1] > 0).all()  # the estimator got past INIT: the test saw data
 
@@ -37,8 +37,14 @@ def test_sensor_dtcs_reach_the_trace_on_every_path() -> None:
     for trace in (run_ecu(result), run_ecu(result, batch=True), run_ecu_frames(result)):
         assert trace.sensor_dtc_confirmed is not None
         assert trace.sensor_dtc_confirmed.tolist() == expect
+        assert trace.amber_lamp_final is True  # a sensor fault requests the lamp
     m = metrics.run_metrics(run_ecu(result, batch=True), result.speed_kph, (1.0,) * 4)
     assert [c["sensor_dtc"] for c in m["corners"]] == expect
+    healthy = {"run_id": "r", "metrics": m}
+    worn = {"run_id": "w", "metrics": {**m, "corners": [{**m["corners"][0],
+                                                         "health_true": 0.7}]}}
+    assert metrics.false_lamps([healthy, worn]) == {"healthy_cars": 1, "lamp_on": 1,
+                                                    "runs": ["r"]}
     rows = metrics.corner_rows([{"run_id": "r", "spec": {"road_class": "B",
                                                          "speed_profile": "60", "tag": "mc",
                                                          "model": "full"}, "metrics": m}])

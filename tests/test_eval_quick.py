@@ -30,6 +30,8 @@ def test_quick_suite_meets_regression_thresholds(tmp_path: Path) -> None:
     assert rep["false_alarms"]["false_dtcs"] == 0, rep["false_alarms"]["runs"]
     sd = rep["false_sensor_dtcs"]  # no sensor of the campaign is faulty
     assert sd["corners"] == 56 and sd["with_sensor_dtc"] == 0, sd["runs"]
+    lamp = rep["false_amber_lamps"]  # cars with every damper >= 0.9
+    assert lamp["healthy_cars"] >= 1 and lamp["lamp_on"] == 0, lamp["runs"]
     det = rep["detection_target"]
     assert det["corners"] == 14
     assert det["detected"] >= 2  # was 3

@@ -47,7 +47,8 @@ class EcuTrace:
     DAMPER_STATUS; `damper_dtc_status` (n, 4) the status byte of each corner's service-damper
     DTC. Row i is the status after stepping tick `tick[i]`. `sensor_dtc_confirmed` (4,)
     bool, if known: a sensor-plausibility DTC of the corner confirmed by the end of the log
-    (confirmedDTC stays set for the cycle, so the end tells about the whole log).
+    (confirmedDTC stays set for the cycle, so the end tells about the whole log);
+    `amber_lamp_final`, if known: the amber lamp request after the last tick.
     """
 
     tick: np.ndarray
@@ -56,6 +57,7 @@ class EcuTrace:
     confidence_halfpct: np.ndarray
     damper_dtc_status: np.ndarray
     sensor_dtc_confirmed: np.ndarray | None = None
+    amber_lamp_final: bool | None = None
 
     @property
     def time_s(self) -> np.ndarray:
@@ -176,8 +178,9 @@ def run_ecu(result: Any, core: Any = None,
             rows.append(_row(out, dtc_idx))
             if on_status is not None:
                 on_status(k, out)
-    sensor = _sensor_confirmed(out.dtc_status) if n else None
-    return _trace(rows_tick, rows, sensor)
+    if not n:
+        return _trace(rows_tick, rows, None, None)
+    return _trace(rows_tick, rows, _sensor_confirmed(out.dtc_status), bool(out.amber_lamp))
 
 
 def _run_ecu_batch(result: Any, core: Any,
@@ -207,7 +210,8 @@ def _run_ecu_batch(result: Any, core: Any,
     return EcuTrace(tick=t, state=out.state[t], health_q15=out.health_q15[t],
                     confidence_halfpct=out.confidence_halfpct[t],
                     damper_dtc_status=out.dtc_status[t][:, dtc_idx],
-                    sensor_dtc_confirmed=_sensor_confirmed(out.dtc_status[-1]) if n else None)
+                    sensor_dtc_confirmed=_sensor_confirmed(out.dtc_status[-1]) if n else None,
+                    amber_lamp_final=bool(out.amber_lamp[-1]) if n else None)
 
 
 def _row(out: Any, dtc_idx: Sequence[int]) -> tuple[int, ...]:
@@ -221,11 +225,12 @@ def _row(out: Any, dtc_idx: Sequence[int]) -> tuple[int, ...]:
 
 
 def _trace(ticks: list[int], rows: list[tuple[int, ...]],
-           sensor_dtc_confirmed: np.ndarray | None) -> EcuTrace:
+           sensor_dtc_confirmed: np.ndarray | None, amber_lamp_final: bool | None) -> EcuTrace:
     a = np.array(rows, dtype=np.int64).reshape(-1, 4 * N_CORNERS)
     return EcuTrace(tick=np.array(ticks, dtype=np.int64), state=a[:, 0:4],
                     health_q15=a[:, 4:8], confidence_halfpct=a[:, 8:12],
-                    damper_dtc_status=a[:, 12:16], sensor_dtc_confirmed=sensor_dtc_confirmed)
+                    damper_dtc_status=a[:, 12:16], sensor_dtc_confirmed=sensor_dtc_confirmed,
+                    amber_lamp_final=amber_lamp_final)
 
 
 def run_ecu_frames(result: Any, core: Any = None) -> EcuTrace:
@@ -243,6 +248,7 @@ def run_ecu_frames(result: Any, core: Any = None) -> EcuTrace:
     dtc_idx = damper_dtc_indices()
     dtc_now = [0] * N_CORNERS
     sensor_now: dict[int, int] = {}  # DTC index -> last reported status (sensor DTCs)
+    lamp: bool | None = None  # AMBER_LAMP of the last DTC_REPORT
     sensor_idx = {i for idx in sensor_dtc_indices() for i in idx}
     by_time: dict[float, list[int]] = {}  # sample time -> 16-int row being filled
     order: list[float] = []
@@ -255,12 +261,14 @@ def run_ecu_frames(result: Any, core: Any = None) -> EcuTrace:
                 order.append(msg.timestamp)
             c = status_ids[msg.arbitration_id]
             row[c], row[4 + c], row[8 + c] = sig["STATE"], sig["HEALTH"], sig["CONFIDENCE"]
-        elif msg.arbitration_id == dtc_id and sig["DTC_INDEX"] in dtc_idx:
-            dtc_now[dtc_idx.index(sig["DTC_INDEX"])] = sig["DTC_STATUS"]
-        elif msg.arbitration_id == dtc_id and sig["DTC_INDEX"] in sensor_idx:
-            sensor_now[int(sig["DTC_INDEX"])] = int(sig["DTC_STATUS"])
+        elif msg.arbitration_id == dtc_id:
+            lamp = bool(sig["AMBER_LAMP"])
+            if sig["DTC_INDEX"] in dtc_idx:
+                dtc_now[dtc_idx.index(sig["DTC_INDEX"])] = sig["DTC_STATUS"]
+            elif sig["DTC_INDEX"] in sensor_idx:
+                sensor_now[int(sig["DTC_INDEX"])] = int(sig["DTC_STATUS"])
         if row is not None:
             row[12:16] = dtc_now
     ticks = [int(round(t / TICK_S)) for t in order]
     status = [sensor_now.get(i, 0) for i in range(max(sensor_idx) + 1)]
-    return _trace(ticks, [tuple(by_time[t]) for t in order], _sensor_confirmed(status))
+    return _trace(ticks, [tuple(by_time[t]) for t in order], _sensor_confirmed(status), lamp)

@@ -114,6 +114,7 @@ def run_metrics(trace: Any, speed_kph: np.ndarray, health: Sequence[float],
         "duration_s": round(v.size / rate_hz, 3),
         "distance_km": round(float(v.sum()) / 3600.0 / rate_hz, 4),
         "driving_s": round(float(np.count_nonzero(v > 0.5)) / rate_hz, 3),
+        "amber_lamp_final": getattr(trace, "amber_lamp_final", None),
         "corners": [corner_metrics(trace, c, float(health[c]), dist_rows, dt_row)
                     for c in range(len(CORNERS))],
     }
@@ -295,6 +296,15 @@ def sensor_dtcs(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
     bad = [r for r in known if r["sensor_dtc"]]
     return {"corners": len(known), "with_sensor_dtc": len(bad),
             "runs": sorted({r["run_id"] for r in bad})}
+
+
+def false_lamps(results: Iterable[dict[str, Any]]) -> dict[str, Any]:
+    """Cars with every damper of true health >= 0.9 whose amber lamp is on at the end of the
+    log (no campaign sensor is faulty, so each is a false warning to the driver)."""
+    cars = [r for r in results if r["metrics"].get("amber_lamp_final") is not None
+            and all(c["health_true"] >= HEALTHY_MIN - 1e-9 for c in r["metrics"]["corners"])]
+    on = [r["run_id"] for r in cars if r["metrics"]["amber_lamp_final"]]
+    return {"healthy_cars": len(cars), "lamp_on": len(on), "runs": sorted(on)}
 
 
 def confusion(rows: Sequence[dict[str, Any]]) -> dict[str, dict[str, int]]:

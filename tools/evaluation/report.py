@@ -106,6 +106,7 @@ def build(results: Sequence[dict[str, Any]], meta: dict[str, Any]) -> dict[str, 
             "lighter or heavier": det_out},
         "false_alarms": fa,
         "false_sensor_dtcs": metrics.sensor_dtcs(rows),
+        "false_amber_lamps": metrics.false_lamps(results),
         "confusion": metrics.confusion(rows),
         "no_verdict": metrics.no_verdict(rows),
         "state_time_share": metrics.state_time_share(rows),
@@ -228,6 +229,11 @@ def markdown(rep: dict[str, Any], figures: dict[str, str]) -> str:
         L += [f"Sensor-plausibility DTCs (no sensor of the campaign is faulty, so each is "
               f"false): {sd['with_sensor_dtc']} of {sd['corners']} corners"
               + (f", runs {', '.join(sd['runs'])}." if sd["runs"] else "."), ""]
+    lamp = rep.get("false_amber_lamps")
+    if lamp and lamp["healthy_cars"]:
+        L += [f"Amber lamp on at the end of the drive with every damper at h >= 0.9: "
+              f"{lamp['lamp_on']} of {lamp['healthy_cars']} cars"
+              + (f", runs {', '.join(lamp['runs'])}." if lamp["runs"] else "."), ""]
     L += ["## Verdicts against truth", "",
           "Verdict: 'service' if the DTC was confirmed, else the state held longest in the "
           f"last {metrics.VERDICT_WINDOW_S:g} s.", ""]
