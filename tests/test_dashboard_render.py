@@ -46,3 +46,16 @@ def test_render_lamp_off_and_unknown() -> None:
     model.feed(0.0, DtcReport(False, 0, 0x5A0064, 0x50, 1))
     text = _text(model)
     assert "lamp off" in text and "lamp ON" not in text
+
+
+def test_health_without_a_verdict_is_shown_in_parentheses() -> None:
+    # a heavy corner on its bumpstop: the estimate is not a verdict, so it must not read
+    # like one (a worn-looking 45 % next to NO_VERDICT_LOAD)
+    model = DashboardModel()
+    model.feed(0.0, DamperStatus("FL", "NO_VERDICT_LOAD", 0.45, 80.0, 0, 30.0))
+    model.feed(0.1, DamperStatus("FR", "WORN", 0.45, 80.0, 0, 30.0))
+    lines = _text(model).splitlines()
+    fl = next(line for line in lines if line.strip("│┃ ").startswith("FL"))
+    fr = next(line for line in lines if line.strip("│┃ ").startswith("FR"))
+    assert "(45.0)" in fl
+    assert "45.0" in fr and "(45.0)" not in fr

@@ -19,6 +19,7 @@ _STATE_STYLES = {
     "SENSOR_FAULT": "bold red",
 }
 HEALTH_BAR_FULL_PCT = 120.0  # bar length: health above nominal stays visible
+VERDICT_STATES = ("OK", "WORN")  # states whose health is a verdict; others show it dimmed
 
 
 def lamp_panel(model: DashboardModel) -> Panel:
@@ -48,17 +49,20 @@ def corner_table(model: DashboardModel) -> Table:
         if status is None:
             table.add_row(corner, Text("no data", style="dim"), "", "", "", "", "")
             continue
+        verdict = status.state in VERDICT_STATES
         bar = ProgressBar(
             total=HEALTH_BAR_FULL_PCT,
             completed=min(status.health_pct, HEALTH_BAR_FULL_PCT),
             width=20,
-            complete_style="dark_orange" if status.state == "WORN" else "green",
+            complete_style=("dark_orange" if status.state == "WORN" else "green") if verdict
+            else "grey50",
         )
+        pct = f"{status.health_pct:5.1f}"
         table.add_row(
             corner,
             Text(status.state, style=_STATE_STYLES.get(status.state, "yellow")),
             bar,
-            f"{status.health_pct:5.1f}",
+            pct if verdict else Text(f"({pct.strip()})", style="dim"),
             f"{status.confidence_pct:5.1f} %",
             f"{status.vrel_rms_mmps:7.1f} mm/s",
             str(status.saturation_count),
