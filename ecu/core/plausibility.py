@@ -72,8 +72,8 @@ class PlausibilityParams:
 class ChannelMonitor:
     """Stuck, saturated and static-level monitors of one accelerometer channel.
 
-    State: last raw (s16), unchanged-run length (u16, saturating), level sum, count and
-    clipped count (u16: at most one window, 2**16 samples, minus one is ever counted).
+    State: last raw (s16), unchanged-run length (u16, saturating), level sum and count, and
+    the clipped samples of the current level window (u16, saturating).
 
     Scaling and overflow: the level sum of ``2**n`` int16 samples needs ``16 + n`` bits
     (at most 32 for n <= 16), held in a 64-bit accumulator; the mean is a rounding shift.
