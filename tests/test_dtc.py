@@ -424,3 +424,27 @@ def test_load_dtc_is_stored_without_the_amber_lamp() -> None:
         m.step(ALL_NC, _sensors_with(2, DtcKind.WHEEL_LEVEL, F), (F, F, P, P))
     assert m.status_of(DtcKind.WHEEL_LEVEL, 2) & (CDTC | WIR) == CDTC | WIR
     assert m.amber_lamp()
+
+
+def test_load_dtc_needs_30_bad_windows_in_a_row_but_inhibits_at_once() -> None:
+    """The estimator reports the load once a window (PREFAILED out of range, PREPASSED in):
+    a load that stays out of range for 30 windows is stored; a shorter excursion (the
+    estimate settling, a stiffened stretch) is not, yet blocks the damper test while it
+    lasts."""
+    m = DtcManager()
+    m.start_operation_cycle()
+    sens_ok = SENS_OK
+    for _ in range(29):
+        m.step(ALL_NC, sens_ok, (PF, PP, PP, PP))
+        assert not m.damper_enabled(0) and m.damper_enabled(1)
+    assert not m.status_of(DtcKind.LOAD, 0) & (TF | CDTC)
+    m.step(ALL_NC, sens_ok, (PP, PP, PP, PP))  # back in range: the count jumps down
+    assert m.damper_enabled(0)
+    for _ in range(29):
+        m.step(ALL_NC, sens_ok, (PF, PP, PP, PP))
+    assert not m.status_of(DtcKind.LOAD, 0) & TF  # 58 bad windows, never 30 in a row
+    m = DtcManager()
+    m.start_operation_cycle()
+    for _ in range(30):
+        m.step(ALL_NC, sens_ok, (PF, PP, PP, PP))
+    assert m.status_of(DtcKind.LOAD, 0) & (TF | CDTC) == TF | CDTC and not m.amber_lamp()

@@ -196,8 +196,10 @@ def default_config() -> DtcConfig:
     level = KindParams(  # per ~10 s window; 2 bad windows in a row
         DebounceParams(1, 1, 2, -2, jump_down=True), CycleParams(1, 3, 40)
     )
-    load = KindParams(  # stored for the workshop, no lamp: a heavy load is not a fault
-        DebounceParams(1, 1, 2, -2, jump_down=True), CycleParams(1, 3, 40, warning_indicator=False)
+    load = KindParams(  # per estimator window; 30 bad windows in a row (a load persists,
+        # an estimate settling or stiffened for a while does not); stored, no lamp: a heavy
+        # load is not a fault. Any bad window still inhibits the damper test at once.
+        DebounceParams(1, 1, 30, -2, jump_down=True), CycleParams(1, 3, 40, warning_indicator=False)
     )
     damper = KindParams(  # per estimator window verdict: net 3 worn windows, no jumps
         DebounceParams(1, 1, 3, -3), CycleParams(1, 3, 40)
