@@ -166,7 +166,7 @@ def test_evaluation_run_ecu_batch_equals_streaming() -> None:
     stream = run_ecu(result, on_status=lambda k, o: seen.append((k, o)))
     batch = run_ecu(result, batch=True, on_status=lambda k, o: seen_b.append((k, o)))
     for name in ("tick", "state", "health_q15", "confidence_halfpct", "damper_dtc_status",
-                 "sensor_dtc_confirmed", "amber_lamp_final"):
+                 "sensor_dtc_confirmed", "load_dtc_confirmed", "amber_lamp_final"):
         assert np.array_equal(getattr(stream, name), getattr(batch, name)), name
     assert seen == seen_b and len(seen) == 400
 

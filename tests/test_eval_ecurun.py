@@ -21,7 +21,7 @@ def test_direct_feed_equals_frames_through_the_live_node() -> None:
     framed = run_ecu_frames(result)
     assert direct.tick.shape == (300,)
     for name in ("tick", "state", "health_q15", "confidence_halfpct", "damper_dtc_status",
-                 "sensor_dtc_confirmed", "amber_lamp_final"):
+                 "sensor_dtc_confirmed", "load_dtc_confirmed", "amber_lamp_final"):
         assert np.array_equal(getattr(direct, name), getattr(framed, name)), name
     assert (direct.state[-1] > 0).all()  # the estimator got past INIT: the test saw data
 
@@ -49,6 +49,24 @@ def test_sensor_dtcs_reach_the_trace_on_every_path() -> None:
                                                          "speed_profile": "60", "tag": "mc",
                                                          "model": "full"}, "metrics": m}])
     assert metrics.sensor_dtcs(rows) == {"corners": 4, "with_sensor_dtc": 1, "runs": ["r"]}
+
+
+def test_load_dtcs_reach_the_trace_on_every_path() -> None:
+    # 700 kg fronts rest on their bumpstops: out of the calibrated range for the whole drive
+    # (30 windows qualify the load DTC); the design-load rears stay clean.
+    result = run(Scenario(road_class="B", speed_kph=60.0, duration_s=60.0, sensor="mems",
+                          load_kg=(700.0, 700.0, 480.0, 480.0), seed=2))
+    for trace in (run_ecu(result), run_ecu(result, batch=True), run_ecu_frames(result)):
+        assert trace.load_dtc_confirmed is not None
+        assert trace.load_dtc_confirmed.tolist() == [True, True, False, False]
+        assert trace.amber_lamp_final is False  # stored, no lamp
+    m = metrics.run_metrics(run_ecu(result, batch=True), result.speed_kph, (1.0,) * 4)
+    spec = {"road_class": "B", "speed_profile": "60", "tag": "mc", "model": "full",
+            "load_front_kg": 700.0, "load_rear_kg": 480.0}
+    rows = metrics.corner_rows([{"run_id": "r", "spec": spec, "metrics": m}])
+    split = metrics.load_dtcs(rows, (430, 430, 365, 365), (655, 655, 555, 555))
+    assert split == {"inside the calibrated range": {"corners": 2, "with_load_dtc": 0},
+                     "outside it": {"corners": 2, "with_load_dtc": 2}}
 
 
 def test_perturbation_clips_offsets_and_is_seeded() -> None:

@@ -48,6 +48,7 @@ class EcuTrace:
     DTC. Row i is the status after stepping tick `tick[i]`. `sensor_dtc_confirmed` (4,)
     bool, if known: a sensor-plausibility DTC of the corner confirmed by the end of the log
     (confirmedDTC stays set for the cycle, so the end tells about the whole log);
+    `load_dtc_confirmed` (4,) bool, if known: the same for the corner's load DTC;
     `amber_lamp_final`, if known: the amber lamp request after the last tick.
     """
 
@@ -57,6 +58,7 @@ class EcuTrace:
     confidence_halfpct: np.ndarray
     damper_dtc_status: np.ndarray
     sensor_dtc_confirmed: np.ndarray | None = None
+    load_dtc_confirmed: np.ndarray | None = None
     amber_lamp_final: bool | None = None
 
     @property
@@ -102,10 +104,25 @@ def sensor_dtc_indices() -> tuple[tuple[int, ...], ...]:
                  for c in range(N_CORNERS))
 
 
-def _sensor_confirmed(dtc_status: Sequence[int]) -> np.ndarray:
-    """(4,) bool from one full DTC status vector (CoreOutput.dtc_status order)."""
-    return np.array([any(int(dtc_status[i]) & CDTC for i in idx)
-                     for idx in sensor_dtc_indices()], dtype=bool)
+def load_dtc_indices() -> tuple[tuple[int, ...], ...]:
+    """Per corner, the index in CoreOutput.dtc_codes of its load DTC (as a 1-tuple)."""
+    from ecu.core.dtc import DTC_CODES, DtcKind, dtc_code
+
+    return tuple((DTC_CODES.index(dtc_code(DtcKind.LOAD, c)),) for c in range(N_CORNERS))
+
+
+def _confirmed(dtc_status: Sequence[int], groups: tuple[tuple[int, ...], ...]) -> np.ndarray:
+    """(4,) bool: any DTC of each corner's index group confirmed, from one full DTC status
+    vector (CoreOutput.dtc_status order; missing indices read as 0)."""
+    n = len(dtc_status)
+    return np.array([any(i < n and int(dtc_status[i]) & CDTC for i in idx) for idx in groups],
+                    dtype=bool)
+
+
+def _final_dtcs(dtc_status: Sequence[int]) -> dict[str, np.ndarray]:
+    """EcuTrace's end-of-log DTC fields from the last full DTC status vector."""
+    return {"sensor_dtc_confirmed": _confirmed(dtc_status, sensor_dtc_indices()),
+            "load_dtc_confirmed": _confirmed(dtc_status, load_dtc_indices())}
 
 
 def default_core(calibration: Any = None) -> Any:
@@ -179,8 +196,8 @@ def run_ecu(result: Any, core: Any = None,
             if on_status is not None:
                 on_status(k, out)
     if not n:
-        return _trace(rows_tick, rows, None, None)
-    return _trace(rows_tick, rows, _sensor_confirmed(out.dtc_status), bool(out.amber_lamp))
+        return _trace(rows_tick, rows, {}, None)
+    return _trace(rows_tick, rows, _final_dtcs(out.dtc_status), bool(out.amber_lamp))
 
 
 def _run_ecu_batch(result: Any, core: Any,
@@ -210,7 +227,7 @@ def _run_ecu_batch(result: Any, core: Any,
     return EcuTrace(tick=t, state=out.state[t], health_q15=out.health_q15[t],
                     confidence_halfpct=out.confidence_halfpct[t],
                     damper_dtc_status=out.dtc_status[t][:, dtc_idx],
-                    sensor_dtc_confirmed=_sensor_confirmed(out.dtc_status[-1]) if n else None,
+                    **(_final_dtcs(out.dtc_status[-1]) if n else {}),
                     amber_lamp_final=bool(out.amber_lamp[-1]) if n else None)
 
 
@@ -224,12 +241,12 @@ def _row(out: Any, dtc_idx: Sequence[int]) -> tuple[int, ...]:
             st[dtc_idx[0]], st[dtc_idx[1]], st[dtc_idx[2]], st[dtc_idx[3]])
 
 
-def _trace(ticks: list[int], rows: list[tuple[int, ...]],
-           sensor_dtc_confirmed: np.ndarray | None, amber_lamp_final: bool | None) -> EcuTrace:
+def _trace(ticks: list[int], rows: list[tuple[int, ...]], final_dtcs: dict[str, np.ndarray],
+           amber_lamp_final: bool | None) -> EcuTrace:
     a = np.array(rows, dtype=np.int64).reshape(-1, 4 * N_CORNERS)
     return EcuTrace(tick=np.array(ticks, dtype=np.int64), state=a[:, 0:4],
                     health_q15=a[:, 4:8], confidence_halfpct=a[:, 8:12],
-                    damper_dtc_status=a[:, 12:16], sensor_dtc_confirmed=sensor_dtc_confirmed,
+                    damper_dtc_status=a[:, 12:16], **final_dtcs,
                     amber_lamp_final=amber_lamp_final)
 
 
@@ -247,9 +264,8 @@ def run_ecu_frames(result: Any, core: Any = None) -> EcuTrace:
     dtc_id = codec.message("DTC_REPORT").frame_id
     dtc_idx = damper_dtc_indices()
     dtc_now = [0] * N_CORNERS
-    sensor_now: dict[int, int] = {}  # DTC index -> last reported status (sensor DTCs)
+    final_now: dict[int, int] = {}  # DTC index -> last reported status (the others)
     lamp: bool | None = None  # AMBER_LAMP of the last DTC_REPORT
-    sensor_idx = {i for idx in sensor_dtc_indices() for i in idx}
     by_time: dict[float, list[int]] = {}  # sample time -> 16-int row being filled
     order: list[float] = []
     for msg in outputs:
@@ -265,10 +281,10 @@ def run_ecu_frames(result: Any, core: Any = None) -> EcuTrace:
             lamp = bool(sig["AMBER_LAMP"])
             if sig["DTC_INDEX"] in dtc_idx:
                 dtc_now[dtc_idx.index(sig["DTC_INDEX"])] = sig["DTC_STATUS"]
-            elif sig["DTC_INDEX"] in sensor_idx:
-                sensor_now[int(sig["DTC_INDEX"])] = int(sig["DTC_STATUS"])
+            else:
+                final_now[int(sig["DTC_INDEX"])] = int(sig["DTC_STATUS"])
         if row is not None:
             row[12:16] = dtc_now
     ticks = [int(round(t / TICK_S)) for t in order]
-    status = [sensor_now.get(i, 0) for i in range(max(sensor_idx) + 1)]
-    return _trace(ticks, [tuple(by_time[t]) for t in order], _sensor_confirmed(status), lamp)
+    status = [final_now.get(i, 0) for i in range(max(final_now, default=-1) + 1)]
+    return _trace(ticks, [tuple(by_time[t]) for t in order], _final_dtcs(status), lamp)

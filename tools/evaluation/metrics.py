@@ -81,6 +81,7 @@ def corner_metrics(trace: Any, c: int, h_true: float, dist_at_row_km: np.ndarray
     last_valid = np.flatnonzero(valid)
     final = float(est[last_valid[-1]]) if last_valid.size else None
     sensor = getattr(trace, "sensor_dtc_confirmed", None)
+    load_dtc = getattr(trace, "load_dtc_confirmed", None)
     return {
         "corner": CORNERS[c], "health_true": h_true, "truth_class": truth_class(h_true),
         "final_state": _state_name(state[-1]) if t.size else "INIT",
@@ -96,6 +97,7 @@ def corner_metrics(trace: Any, c: int, h_true: float, dist_at_row_km: np.ndarray
         "detect_distance_km": None if first is None else round(float(dist_at_row_km[first]), 4),
         "false_dtc": bool(confirmed.any() and h_true >= HEALTHY_MIN - 1e-9),
         "sensor_dtc": None if sensor is None else bool(sensor[c]),
+        "load_dtc": None if load_dtc is None else bool(load_dtc[c]),
         "state_time_s": state_time,
         "verdict": verdict,
         "series": series,
@@ -194,12 +196,13 @@ def corner_rows(results: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
         spec, m = r["spec"], r["metrics"]
         for cm in m["corners"]:
             clearance = stop_clearance_mm(spec, cm["corner"])
+            load_kg = _corner_load(spec, cm["corner"])[0]
             load_eq = front_equivalent_load_kg(spec, cm["corner"])
             rows.append({**cm, "run_id": r["run_id"], "road_class": spec["road_class"],
                          "stop_clearance_mm": clearance,
                          "near_stop": clearance < NEAR_STOP_MM,
                          "clearance_bin": clearance_bin(clearance),
-                         "load_front_equiv_kg": load_eq,
+                         "load_kg": load_kg, "load_front_equiv_kg": load_eq,
                          "in_load_envelope": lo <= load_eq <= hi,
                          "speed_bin": speed_bin(spec), "tag": spec["tag"], "model": spec["model"],
                          "distance_km": m["distance_km"], "driving_s": m["driving_s"],
@@ -296,6 +299,21 @@ def sensor_dtcs(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
     bad = [r for r in known if r["sensor_dtc"]]
     return {"corners": len(known), "with_sensor_dtc": len(bad),
             "runs": sorted({r["run_id"] for r in bad})}
+
+
+def load_dtcs(rows: Sequence[dict[str, Any]], min_kg: Sequence[float],
+              max_kg: Sequence[float]) -> dict[str, dict[str, Any]]:
+    """Corners ending with a confirmed load DTC, split by whether their true load lies
+    inside the ECU's calibrated range (`min_kg`, `max_kg` per corner, FL FR RL RR), where
+    the DTC is false, or outside, where it is right."""
+    out: dict[str, dict[str, Any]] = {}
+    for key, inside in (("inside the calibrated range", True), ("outside it", False)):
+        rs = [r for r in rows if r.get("load_dtc") is not None
+              and (min_kg[CORNERS.index(r["corner"])] <= r["load_kg"]
+                   <= max_kg[CORNERS.index(r["corner"])]) == inside]
+        bad = [r for r in rs if r["load_dtc"]]
+        out[key] = {"corners": len(rs), "with_load_dtc": len(bad)}
+    return out
 
 
 def false_lamps(results: Iterable[dict[str, Any]]) -> dict[str, Any]:

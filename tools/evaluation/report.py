@@ -107,6 +107,7 @@ def build(results: Sequence[dict[str, Any]], meta: dict[str, Any]) -> dict[str, 
         "false_alarms": fa,
         "false_sensor_dtcs": metrics.sensor_dtcs(rows),
         "false_amber_lamps": metrics.false_lamps(results),
+        "load_dtcs": metrics.load_dtcs(rows, *_calibrated_load_range()),
         "confusion": metrics.confusion(rows),
         "no_verdict": metrics.no_verdict(rows),
         "state_time_share": metrics.state_time_share(rows),
@@ -114,6 +115,14 @@ def build(results: Sequence[dict[str, Any]], meta: dict[str, Any]) -> dict[str, 
         "shockbench_side_by_side": ecu_side,
         "worst_runs": worst,
     }
+
+
+def _calibrated_load_range() -> tuple[tuple[int, ...], tuple[int, ...]]:
+    """The live ECU calibration's plausible load range per corner (kg): min, max."""
+    from ecu.calibration_io import load_calibration
+
+    cal = load_calibration(None)
+    return tuple(cal.ms_min_kg), tuple(cal.ms_max_kg)
 
 
 # ---- writing -----------------------------------------------------------------------------
@@ -229,6 +238,12 @@ def markdown(rep: dict[str, Any], figures: dict[str, str]) -> str:
         L += [f"Sensor-plausibility DTCs (no sensor of the campaign is faulty, so each is "
               f"false): {sd['with_sensor_dtc']} of {sd['corners']} corners"
               + (f", runs {', '.join(sd['runs'])}." if sd["runs"] else "."), ""]
+    ld = rep.get("load_dtcs")
+    if ld and any(v["corners"] for v in ld.values()):
+        L += ["Load DTCs confirmed (load outside the ECU's calibrated range, a stored "
+              "diagnostic without lamp): "
+              + "; ".join(f"{v['with_load_dtc']} of {v['corners']} corners whose true load "
+                          f"is {k}" for k, v in ld.items()) + ".", ""]
     lamp = rep.get("false_amber_lamps")
     if lamp and lamp["healthy_cars"]:
         L += [f"Amber lamp on at the end of the drive with every damper at h >= 0.9: "
