@@ -30,6 +30,8 @@ from urllib.parse import urlparse
 import can
 import can.cli
 import can_remote
+from can_remote.client import RemoteBus
+from can_remote.protocol import RemoteError
 from can_remote.server import RemoteServer
 from can_remote.websocket import WebsocketClosed
 
@@ -209,15 +211,42 @@ def open_bus(
         raise BusError(f"cannot open CAN bus {describe(config)}: {reason}") from None
 
 
-def shutdown_quietly(bus: can.BusABC | None) -> None:
-    """Shut a bus down, ignoring a server that has already gone."""
+def shutdown_quietly(bus: can.BusABC | None, close_timeout_s: float = 2.0) -> None:
+    """Shut a bus down, ignoring a server that has already gone.
+
+    A remote bus gets at most `close_timeout_s` for the server's close reply:
+    python-can-remote's own `RemoteBus.shutdown` waits for it without a deadline.
+    """
     if bus is None:
         return
     try:
-        bus.shutdown()
+        if isinstance(bus, RemoteBus):
+            _close_remote(bus, close_timeout_s)
+        else:
+            bus.shutdown()
     except Exception:  # the peer is gone: mark it shut down so __del__ does not retry
         with contextlib.suppress(Exception):
             can.BusABC.shutdown(bus)
+
+
+def _close_remote(bus: RemoteBus, timeout_s: float) -> None:
+    """The websocket close handshake with a deadline, then the socket closed regardless."""
+    if bus._is_shutdown:
+        return
+    try:
+        bus.remote_protocol.close()
+        deadline_s = time.monotonic() + timeout_s
+        while (left_s := deadline_s - time.monotonic()) > 0:
+            try:
+                bus.remote_protocol.recv(min(left_s, 0.2))
+            except WebsocketClosed:
+                break
+            except RemoteError:
+                pass
+    finally:
+        with contextlib.suppress(OSError):
+            bus.socket.close()
+        can.BusABC.shutdown(bus)
 
 
 @contextlib.contextmanager

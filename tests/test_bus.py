@@ -222,3 +222,25 @@ def test_bus_server_listens_on_loopback_only(clean_can_env) -> None:
         busy.listen()
         with pytest.raises(canbus.BusError, match="already in use"):
             canbus.make_server(busy.getsockname()[1])
+
+
+def test_shutdown_of_a_remote_bus_is_bounded_when_the_server_stalls(clean_can_env) -> None:
+    """A server that never answers the close handshake (here: stopped with SIGSTOP) must not
+    hang the client: python-can-remote's own RemoteBus.shutdown would wait forever."""
+    port = free_port()
+    proc = subprocess.Popen([*SHOCKBENCH_CMD, "bus", "--port", str(port)], cwd=REPO,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        canbus.wait_listening(port, timeout_s=15)
+        bus = canbus.open_bus(parse(["-i", "remote", "-c", canbus.default_url(port)]),
+                              autostart=False)
+        proc.send_signal(signal.SIGSTOP)
+        t0_s = time.monotonic()
+        canbus.shutdown_quietly(bus, close_timeout_s=1.0)
+        elapsed_s = time.monotonic() - t0_s
+        assert 0.9 <= elapsed_s < 3.0  # waited for the reply, then gave up
+        assert bus.socket.fileno() == -1  # the socket is closed even without the reply
+    finally:
+        proc.send_signal(signal.SIGCONT)
+        proc.terminate()
+        proc.wait(10)

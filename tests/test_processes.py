@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import signal
 import subprocess
 import threading
 import time
@@ -33,6 +34,18 @@ def terminate_all(procs: Iterable[subprocess.Popen[bytes]]) -> None:
             except subprocess.TimeoutExpired:
                 proc.kill()
                 proc.wait(5)
+
+
+def stop_and_wait(proc: subprocess.Popen[bytes], log: Path, timeout_s: float) -> int:
+    """SIGTERM, then the exit code; on a hang, the log with every thread's stack (SIGUSR1)."""
+    proc.terminate()
+    try:
+        return proc.wait(timeout_s)
+    except subprocess.TimeoutExpired:
+        proc.send_signal(signal.SIGUSR1)  # tools.cli registers faulthandler on it
+        time.sleep(1.0)
+        raise AssertionError(f"{log.name}: no exit {timeout_s:g} s after SIGTERM:\n"
+                             f"{log.read_text()}") from None
 
 
 def wait_for(log: Path, marker: str, proc: subprocess.Popen[bytes], timeout_s: float) -> None:
@@ -76,9 +89,8 @@ def test_bus_plant_ecu_dash_processes(clean_can_env, monkeypatch, tmp_path) -> N
         assert plant.wait(25) == 0, (tmp_path / "plant.log").read_text()
         time.sleep(1.0)  # let the last frames and the ECU's final report arrive
         for name in ("ecu", "dash"):
-            if name in procs:
-                procs[name].terminate()
-                assert procs[name].wait(10) == 0, (tmp_path / f"{name}.log").read_text()
+            log = tmp_path / f"{name}.log"
+            assert stop_and_wait(procs[name], log, 15) == 0, log.read_text()
         stop.set()
         listener.join(5)
     finally:

@@ -7,7 +7,10 @@ Each subcommand module in `tools/` provides
 from __future__ import annotations
 
 import argparse
+import faulthandler
 import importlib
+import io
+import signal
 import sys
 from types import ModuleType
 
@@ -46,7 +49,18 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _stacks_on_sigusr1() -> None:
+    """`kill -USR1 PID` prints every thread's stack to stderr: for diagnosing a hang."""
+    if not hasattr(signal, "SIGUSR1"):
+        return
+    try:
+        faulthandler.register(signal.SIGUSR1, all_threads=True)
+    except (AttributeError, ValueError, io.UnsupportedOperation):  # stderr is not a file
+        pass
+
+
 def main(argv: list[str] | None = None) -> int:
+    _stacks_on_sigusr1()
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
