@@ -43,10 +43,14 @@ class VehicleData:
     ms_floor_kg: tuple[float, float, float, float] = (500.0, 500.0, 424.0, 424.0)
     # the WORN decision rescales h to at least this load (a light corner must look worn
     # even if it carried this much; trades coverage on light fronts for no false alarm).
-    # Front 560 kg: at 540 a 620 kg front with 100 N friction (load read 540, h 0.79 for
-    # 0.9) was a false WORN. Rear 490 kg: at 458 a 543 kg rear (read 484, h 0.85 for 0.95,
-    # its static position 24 mm down, near the stop) was a false WORN in the full suite.
-    ms_worn_ref_kg: tuple[float, float, float, float] = (560.0, 560.0, 490.0, 490.0)
+    # A stiffened corner reads h * ms_est / ms_true, so the rescaled h is h * ref / ms_true:
+    # h = 0.9 stays above the 0.80 threshold up to ms_true = 1.125 ref. 580 / 507 kg (was
+    # 560 / 490): on the second, independent simulator (benchmarks/second_simulator.py
+    # --stress, every damper at 0.9, fronts 600-660 kg) 560 / 490 gave 9 and 3 false
+    # "service damper" corners of 256 on two seed sets (620-640 kg fronts, 526-543 kg rears,
+    # resting within 5 mm of the bumpstop), 580 / 507 none. The price is detection of light
+    # corners: 65 -> 58 of 127 in the full suite (docs/estimator.md).
+    ms_worn_ref_kg: tuple[float, float, float, float] = (580.0, 580.0, 507.0, 507.0)
     # plausible sprung mass per corner (front 430-655 kg; rears scaled by the design
     # masses, 480/566): below, the spring term is stiffer than the spring (on the stop);
     # above, the static position is within the stop margin

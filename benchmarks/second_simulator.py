@@ -1,0 +1,164 @@
+"""The ECU on data from a second, independent simulator (`tests/second_sim.py`).
+
+    python benchmarks/second_simulator.py [--stress] [--seed-offset N] [--jobs 2] [--max-s 600]
+                                          [--calibration JSON] [--out FILE.json]
+
+Every class A-D at 30, 60, 100 and 130 km/h, front loads 500, 566 and 640 kg (rears at the
+same fraction of their 480 kg design load), strut friction 0, 80 or 150 N (cycled), damper
+health per corner in rotation over 1.0 ... 0.5: 48 runs of four independent quarter cars,
+each as long as 10 km or `--max-s`, whichever is shorter. The readings go through the same
+resampling and quantisation as `shockbench import-csv` (500 Hz -> 200 Hz, 1/2048 g), then
+the batch ECU (bit-identical to the live one); the metrics are the evaluation campaign's
+(`tools.evaluation.metrics`). Prints the targets and one line per missed or wrong corner.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from ecu.calibration_io import load_calibration  # noqa: E402
+from tests import second_sim  # noqa: E402
+from tools import csv_import  # noqa: E402
+from tools.evaluation import metrics  # noqa: E402
+from tools.evaluation.ecurun import default_core, run_ecu  # noqa: E402
+
+CLASSES = "ABCD"
+SPEEDS_KPH = (30.0, 60.0, 100.0, 130.0)
+FRONT_LOADS_KG = (500.0, 566.0, 640.0)
+STRESS_FRONT_LOADS_KG = (600.0, 620.0, 640.0, 660.0)
+FRICTIONS_N = (0.0, 80.0, 150.0)
+HEALTHS = (1.0, 0.9, 0.75, 0.7, 0.5, 0.95, 0.8, 0.6)
+CORNERS = ("fl", "fr", "rl", "rr")
+
+
+def runs(max_s: float, stress: bool = False, seed_offset: int = 0) -> list[dict[str, Any]]:
+    """The grid; `stress`: every damper at h = 0.9 and heavy fronts (false-alarm check)."""
+    out = []
+    loads = STRESS_FRONT_LOADS_KG if stress else FRONT_LOADS_KG
+    for k, (cls, kph, load) in enumerate(itertools.product(CLASSES, SPEEDS_KPH, loads)):
+        healths = [0.9] * 4 if stress else [HEALTHS[(k + j) % len(HEALTHS)] for j in range(4)]
+        out.append({"run": f"2nd-{k:02d}", "road_class": cls, "speed_kph": kph,
+                    "load_front_kg": load, "friction_n": FRICTIONS_N[(k // 3) % 3],
+                    "health": dict(zip(CORNERS, healths, strict=True)),
+                    "duration_s": min(max_s, 10.0 / kph * 3600.0),
+                    "seed": (8000 if stress else 7000) + seed_offset + k})
+    return out
+
+
+def one(run: dict[str, Any], calibration: Path | None = None) -> dict[str, Any]:
+    drive = second_sim.Drive(road_class=run["road_class"], speed_kph=run["speed_kph"],
+                             duration_s=run["duration_s"], seed=run["seed"])
+    rear_load = run["load_front_kg"] * second_sim.REAR_MS_DESIGN_KG / second_sim.MS_DESIGN_KG
+    corners = {
+        c: (second_sim.Corner(health=h, load_kg=run["load_front_kg"],
+                              friction_n=run["friction_n"])
+            if c[0] == "f" else
+            second_sim.rear_corner(health=h, load_kg=rear_load, friction_n=run["friction_n"]))
+        for c, h in run["health"].items()
+    }
+    sig = second_sim.simulate_drive(drive, corners)
+    data = csv_import.MeasuredData(
+        path=run["run"], time_s=sig.time_s, speed_kph=sig.speed_kph, corners=CORNERS,
+        body_mps2=sig.body_mps2, wheel_mps2=sig.wheel_mps2,
+        rate_hz=float(second_sim.OUT_RATE_HZ))
+    samples = csv_import.to_bus_samples(data)
+    core = default_core(load_calibration(calibration)) if calibration is not None else None
+    trace = run_ecu(samples, core, batch=True)
+    m = metrics.run_metrics(trace, samples.speed_kph, [run["health"][c] for c in CORNERS])
+    for c, row in zip(CORNERS, m["corners"], strict=True):  # static clearance to the stop
+        static_m = float(np.median(sig.travel_m[c]))
+        row["static_clearance_mm"] = round((static_m + drive.stop_gap_compression_m) * 1e3, 1)
+    return {"run_id": run["run"], "spec": run, "metrics": m}
+
+
+def summary(results: list[dict[str, Any]]) -> dict[str, Any]:
+    rows = []
+    for r in results:
+        for c in r["metrics"]["corners"]:
+            rows.append({**c, "run": r["run_id"], "road_class": r["spec"]["road_class"],
+                         "speed_kph": r["spec"]["speed_kph"],
+                         "load_front_kg": r["spec"]["load_front_kg"],
+                         "friction_n": r["spec"]["friction_n"],
+                         "distance_km": r["metrics"]["distance_km"]})
+    healthy = [r for r in rows if r["health_true"] >= 0.9]
+    worn = [r for r in rows if r["health_true"] <= 0.75]
+    detected = [r for r in worn if r["confirmed"] and r["detect_distance_km"] <= 10.0]
+    def valid_errors(rs: list[dict[str, Any]]) -> list[float]:
+        return [abs(x[3] - r["health_true"]) for r in rs for x in r["series"]
+                if x[3] is not None]
+
+    errs = valid_errors(rows)
+    by_class = {cls: valid_errors([r for r in rows if r["road_class"] == cls])
+                for cls in CLASSES}
+    states: dict[str, float] = {}
+    for r in rows:
+        for s, t in r["state_time_s"].items():
+            states[s] = states.get(s, 0.0) + t
+    total = sum(states.values())
+    return {
+        "corners": len(rows),
+        "false_service_damper": sum(r["false_dtc"] for r in healthy),
+        "healthy_corners": len(healthy),
+        "detected": len(detected), "worn_corners": len(worn),
+        "detect_km_p50": float(np.median([r["detect_distance_km"] for r in detected]))
+        if detected else None,
+        "valid_error_p95": float(np.percentile(errs, 95)) if errs else None,
+        "valid_error_p95_by_class": {c: round(float(np.percentile(e, 95)), 3) if e else None
+                                     for c, e in by_class.items()},
+        "state_share_pct": {s: round(100 * t / total, 1) for s, t in sorted(states.items())},
+        "rows": rows,
+    }
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--max-s", type=float, default=600.0)
+    parser.add_argument("--out", type=Path, default=None)
+    parser.add_argument("--calibration", type=Path, default=None, metavar="JSON",
+                        help="ECU calibration (default ecu/calibration/default.json)")
+    parser.add_argument("--stress", action="store_true",
+                        help="false-alarm stress grid: every damper at h = 0.9, fronts "
+                        "600-660 kg (64 runs)")
+    parser.add_argument("--seed-offset", type=int, default=0, metavar="N",
+                        help="added to every run's seed: another draw of the same grid")
+    args = parser.parse_args()
+    t0 = time.perf_counter()
+    with ProcessPoolExecutor(args.jobs) as pool:
+        grid = runs(args.max_s, args.stress, args.seed_offset)
+        results = list(pool.map(one, grid, [args.calibration] * len(grid)))
+    s = summary(results)
+    print(f"{len(results)} runs, {s['corners']} corners, {time.perf_counter() - t0:.0f} s")
+    print(f"false service damper (h >= 0.9): {s['false_service_damper']} of "
+          f"{s['healthy_corners']}")
+    print(f"detected (h <= 0.75, within 10 km or the run): {s['detected']} of "
+          f"{s['worn_corners']}, median {s['detect_km_p50']} km")
+    print(f"valid-estimate error p95 (every valid 1 s sample): {s['valid_error_p95']:.3f}; "
+          f"by class {s['valid_error_p95_by_class']}")
+    print(f"state time share %: {s['state_share_pct']}")
+    for r in s["rows"]:
+        wrong = r["false_dtc"] or (r["health_true"] <= 0.75 and not r["confirmed"])
+        if wrong:
+            print(f"  {r['run']} {r['corner']} {r['road_class']} {r['speed_kph']:.0f} km/h "
+                  f"front {r['load_front_kg']:.0f} kg {r['friction_n']:.0f} N "
+                  f"clearance {r['static_clearance_mm']} mm h {r['health_true']} "
+                  f"-> {r['final_state']} {r['final_health']}")
+    if args.out is not None:
+        s["rows"] = [{k: v for k, v in r.items() if k != "series"} for r in s["rows"]]
+        args.out.write_text(json.dumps(s, indent=1, default=float) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
