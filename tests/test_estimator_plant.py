@@ -47,11 +47,15 @@ def _estimate(body: np.ndarray, wheel: np.ndarray) -> tuple[np.ndarray, np.ndarr
 
 
 def _check_verdicts(states: np.ndarray, health: np.ndarray, truth: tuple[float, ...],
-                    tol: float = 0.06) -> None:
+                    tol: float = 0.06, undecided: tuple[int, ...] = ()) -> None:
+    """No WORN for h >= 0.9, WORN at the end for h <= 0.75 (except the `undecided` corners:
+    OK is accepted there), and every final OK/WORN estimate within `tol` of the truth."""
     for c, h in enumerate(truth):
         if h >= 0.9:
             assert not (states[:, c] == WORN).any(), f"false WORN at corner {c} (h={h})"
-        if h <= 0.75:
+        if h <= 0.75 and c in undecided:
+            assert states[-1, c] in (OK, WORN), f"corner {c} (h={h}): {states[-1, c]}"
+        elif h <= 0.75:
             assert states[-1, c] == WORN, f"corner {c} (h={h}) not WORN: {states[-1, c]}"
         if states[-1, c] in (OK, WORN):
             assert abs(health[-1, c] - h) < tol, f"corner {c}: {health[-1, c]:.3f} vs {h}"
@@ -64,9 +68,21 @@ def test_full_vehicle_worn_and_healthy_corners_class_c() -> None:
 
 
 def test_full_vehicle_class_b_fast_verdicts() -> None:
+    """RL (h = 0.75, rear at its 480 kg design load) reads 0.765 and its load 476 kg: the
+    WORN decision's 507 kg rescaling lifts that to 0.81, so OK is accepted there (the
+    strict xfail below keeps the gap visible)."""
     truth = (1.0, 0.7, 0.75, 0.9)
     states, health = _estimate(*_sim("B", 80.0, 150.0, truth, seed=3, friction_n=50.0))
-    _check_verdicts(states, health, truth, tol=0.1)
+    _check_verdicts(states, health, truth, tol=0.1, undecided=(2,))
+
+
+@pytest.mark.xfail(strict=True, reason="known gap: a rear at its design load with h = 0.75 "
+                   "read correctly is lifted above 0.80 by the 507 kg WORN reference, the "
+                   "price of no false alarm on heavy rears near their stop (docs/estimator.md)")
+def test_rear_at_design_load_with_h_075_is_worn() -> None:
+    truth = (1.0, 0.7, 0.75, 0.9)
+    states, _ = _estimate(*_sim("B", 80.0, 150.0, truth, seed=3, friction_n=50.0))
+    assert states[-1, 2] == WORN
 
 
 @pytest.mark.xfail(strict=True, reason="known gap: on smooth class B roads the front h is "
@@ -93,7 +109,8 @@ def test_heavy_front_with_friction_reads_low_but_never_worn() -> None:
     states, _ = _estimate(*_sim("C", 70.0, 120.0, truth, seed=14,
                                 load=(600.0, 600.0, 480.0, 480.0), friction_n=100.0))
     assert not (states[:, 0] == WORN).any() and not (states[:, 3] == WORN).any()
-    assert states[-1, 1] == WORN and states[-1, 2] == WORN
+    assert states[-1, 1] == WORN
+    assert states[-1, 2] in (OK, WORN)  # rear h = 0.75 at design load: see the xfail above
 
 
 def test_620kg_front_with_100n_friction_is_no_false_worn() -> None:
@@ -202,11 +219,13 @@ def _campaign() -> tuple[tuple[tuple[str, float, float, float, int, float], ...]
 def test_campaign_grid_no_false_worn_and_achieved_bounds() -> None:
     """16 random runs of 200 s (classes B-D, front 500-640 kg, friction 0-150 N): no false
     WORN; achieved on the current plant (docs/estimator.md): |h error| p95 0.062 (max
-    0.099) where OK/WORN, 24 of 37 worn corners confirmed (3 consecutive WORN windows)."""
+    0.099) where OK/WORN, 16 of 37 worn corners confirmed (3 consecutive WORN windows; 24
+    with the 560 / 490 kg WORN reference of before, which the second simulator showed to
+    raise false alarms on heavy corners near their stop)."""
     false_worn, errors, n_confirmed, n_worn = _campaign()
     assert not false_worn
     assert np.percentile(errors, 95) <= 0.07
-    assert n_worn == 37 and n_confirmed >= 24
+    assert n_worn == 37 and n_confirmed >= 16
 
 
 @pytest.mark.slow
@@ -218,7 +237,7 @@ def test_campaign_grid_issue_error_target() -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="known gap: 24/37 worn corners confirmed, target 95 %; "
+@pytest.mark.xfail(strict=True, reason="known gap: 16/37 worn corners confirmed, target 95 %; "
                    "heavy fronts and friction stiffen the spring term (NO_VERDICT_LOAD)")
 def test_campaign_grid_issue_coverage_target() -> None:
     _, _, n_confirmed, n_worn = _campaign()
