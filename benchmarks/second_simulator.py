@@ -68,11 +68,7 @@ def one(run: dict[str, Any], calibration: Path | None = None) -> dict[str, Any]:
         for c, h in run["health"].items()
     }
     sig = second_sim.simulate_drive(drive, corners)
-    data = csv_import.MeasuredData(
-        path=run["run"], time_s=sig.time_s, speed_kph=sig.speed_kph, corners=CORNERS,
-        body_mps2=sig.body_mps2, wheel_mps2=sig.wheel_mps2,
-        rate_hz=float(second_sim.OUT_RATE_HZ))
-    samples = csv_import.to_bus_samples(data)
+    samples = csv_import.to_bus_samples(second_sim.measured(sig))
     core = default_core(load_calibration(calibration)) if calibration is not None else None
     trace = run_ecu(samples, core, batch=True)
     m = metrics.run_metrics(trace, samples.speed_kph, [run["health"][c] for c in CORNERS])
@@ -83,40 +79,26 @@ def one(run: dict[str, Any], calibration: Path | None = None) -> dict[str, Any]:
 
 
 def summary(results: list[dict[str, Any]]) -> dict[str, Any]:
+    """The campaign's target metrics (`tools.evaluation.metrics`) over every corner."""
     rows = []
     for r in results:
         for c in r["metrics"]["corners"]:
-            rows.append({**c, "run": r["run_id"], "road_class": r["spec"]["road_class"],
+            rows.append({**c, "run_id": r["run_id"], "road_class": r["spec"]["road_class"],
                          "speed_kph": r["spec"]["speed_kph"],
                          "load_front_kg": r["spec"]["load_front_kg"],
                          "friction_n": r["spec"]["friction_n"],
-                         "distance_km": r["metrics"]["distance_km"]})
-    healthy = [r for r in rows if r["health_true"] >= 0.9]
-    worn = [r for r in rows if r["health_true"] <= 0.75]
-    detected = [r for r in worn if r["confirmed"] and r["detect_distance_km"] <= 10.0]
-    def valid_errors(rs: list[dict[str, Any]]) -> list[float]:
-        return [abs(x[3] - r["health_true"]) for r in rs for x in r["series"]
-                if x[3] is not None]
-
-    errs = valid_errors(rows)
-    by_class = {cls: valid_errors([r for r in rows if r["road_class"] == cls])
-                for cls in CLASSES}
-    states: dict[str, float] = {}
-    for r in rows:
-        for s, t in r["state_time_s"].items():
-            states[s] = states.get(s, 0.0) + t
-    total = sum(states.values())
+                         "distance_km": r["metrics"]["distance_km"],
+                         "driving_s": r["metrics"]["driving_s"]})
+    errors = metrics.error_by(rows, lambda r: "all")["all"]
     return {
         "corners": len(rows),
-        "false_service_damper": sum(r["false_dtc"] for r in healthy),
-        "healthy_corners": len(healthy),
-        "detected": len(detected), "worn_corners": len(worn),
-        "detect_km_p50": float(np.median([r["detect_distance_km"] for r in detected]))
-        if detected else None,
-        "valid_error_p95": float(np.percentile(errs, 95)) if errs else None,
-        "valid_error_p95_by_class": {c: round(float(np.percentile(e, 95)), 3) if e else None
-                                     for c, e in by_class.items()},
-        "state_share_pct": {s: round(100 * t / total, 1) for s, t in sorted(states.items())},
+        "false_alarms": metrics.false_alarms(rows),
+        "detection": metrics.detection_target(rows, classes=CLASSES),
+        "valid_error_p95": errors["samples_p95"],
+        "valid_error_p95_by_class": {c: e["samples_p95"] for c, e in
+                                     metrics.error_by(rows, lambda r: r["road_class"]).items()},
+        "state_share_pct": {s: round(100 * v, 1)
+                            for s, v in metrics.state_time_share(rows).items()},
         "rows": rows,
     }
 
@@ -140,17 +122,18 @@ def main() -> int:
         results = list(pool.map(one, grid, [args.calibration] * len(grid)))
     s = summary(results)
     print(f"{len(results)} runs, {s['corners']} corners, {time.perf_counter() - t0:.0f} s")
-    print(f"false service damper (h >= 0.9): {s['false_service_damper']} of "
-          f"{s['healthy_corners']}")
-    print(f"detected (h <= 0.75, within 10 km or the run): {s['detected']} of "
-          f"{s['worn_corners']}, median {s['detect_km_p50']} km")
-    print(f"valid-estimate error p95 (every valid 1 s sample): {s['valid_error_p95']:.3f}; "
-          f"by class {s['valid_error_p95_by_class']}")
+    fa, det = s["false_alarms"], s["detection"]
+    print(f"false service damper (h >= 0.9): {fa['false_dtcs']} of {fa['healthy_corners']}")
+    print(f"detected (h <= 0.75, within 10 km or the run): {det['detected']} of "
+          f"{det['corners']}, median {det['distance_p50_km']} km")
+    p95 = s["valid_error_p95"]
+    print(f"valid-estimate error p95 (every valid 1 s sample): "
+          f"{'-' if p95 is None else f'{p95:.3f}'}; by class {s['valid_error_p95_by_class']}")
     print(f"state time share %: {s['state_share_pct']}")
     for r in s["rows"]:
         wrong = r["false_dtc"] or (r["health_true"] <= 0.75 and not r["confirmed"])
         if wrong:
-            print(f"  {r['run']} {r['corner']} {r['road_class']} {r['speed_kph']:.0f} km/h "
+            print(f"  {r['run_id']} {r['corner']} {r['road_class']} {r['speed_kph']:.0f} km/h "
                   f"front {r['load_front_kg']:.0f} kg {r['friction_n']:.0f} N "
                   f"clearance {r['static_clearance_mm']} mm h {r['health_true']} "
                   f"-> {r['final_state']} {r['final_health']}")

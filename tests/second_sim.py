@@ -31,6 +31,8 @@ import numba
 import numpy as np
 from scipy import signal
 
+from tools.csv_import import MeasuredData  # the CSV reader's data class only; no plant
+
 G_MPS2 = 9.80665
 # Thesis Table 3.1 (front corner) and Table 3.2 (nominal damper)
 MS_DESIGN_KG = 566.0
@@ -256,6 +258,13 @@ def simulate_drive(drive: Drive, corners: dict[str, Corner]) -> DriveSignals:
     n = next(iter(body.values())).size
     return DriveSignals(np.arange(n) / OUT_RATE_HZ, np.full(n, drive.speed_kph), body, wheel,
                         travel)
+
+
+def measured(sig: DriveSignals) -> MeasuredData:
+    """The drive as `shockbench import-csv` holds a CSV once read (no file in between)."""
+    return MeasuredData(path="second_sim", time_s=sig.time_s, speed_kph=sig.speed_kph,
+                        corners=tuple(sig.body_mps2), body_mps2=sig.body_mps2,
+                        wheel_mps2=sig.wheel_mps2, rate_hz=float(OUT_RATE_HZ))
 
 
 def write_csv(path: Path, drive: Drive, corners: dict[str, Corner]) -> None:

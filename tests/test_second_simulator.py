@@ -23,14 +23,6 @@ from tools.evaluation.ecurun import run_ecu
 REPO = Path(__file__).resolve().parents[1]
 
 
-def measured(sig: second_sim.DriveSignals) -> csv_import.MeasuredData:
-    """The drive as `shockbench import-csv` holds a CSV once read."""
-    return csv_import.MeasuredData(
-        path="second_sim", time_s=sig.time_s, speed_kph=sig.speed_kph,
-        corners=tuple(sig.body_mps2), body_mps2=sig.body_mps2, wheel_mps2=sig.wheel_mps2,
-        rate_hz=float(second_sim.OUT_RATE_HZ))
-
-
 @pytest.mark.parametrize("road_class", ["A", "C"])
 def test_road_has_the_iso8608_psd(road_class: str) -> None:
     drive = second_sim.Drive(road_class=road_class, speed_kph=72.0, duration_s=400.0)
@@ -47,7 +39,7 @@ def test_road_has_the_iso8608_psd(road_class: str) -> None:
 
 
 @pytest.mark.parametrize("load_kg", [500.0, 566.0, 620.0])
-def test_corner_at_rest_is_in_equilibrium_and_reads_plus_one_g(load_kg: float) -> None:
+def test_corner_at_rest_is_in_equilibrium(load_kg: float) -> None:
     corner = second_sim.Corner(load_kg=load_kg, friction_n=0.0)
     drive = second_sim.Drive()
     x_static = (corner.ms_design_kg - load_kg) * second_sim.G_MPS2 / corner.ks_n_per_m
@@ -58,8 +50,15 @@ def test_corner_at_rest_is_in_equilibrium_and_reads_plus_one_g(load_kg: float) -
     second_sim._deriv(state, 0.0, p, second_sim.TABLE_V_MPS, second_sim.TABLE_REBOUND_N,
                       second_sim.TABLE_COMPRESSION_N, deriv)
     np.testing.assert_allclose(deriv, 0.0, atol=1e-9)
-    # an accelerometer at rest reads specific force: +g (plus its bias)
-    assert deriv[1] + second_sim.G_MPS2 == pytest.approx(9.80665)
+
+
+def test_accelerometers_read_specific_force_plus_bias() -> None:
+    """Over a drive the body's mean acceleration is zero, so its sensor's mean reading is
+    +g plus the sensor bias: it measures specific force, not acceleration."""
+    corner = second_sim.Corner(body_bias_mps2=0.15, wheel_bias_mps2=-0.10)
+    sig = second_sim.simulate_corner(corner, second_sim.Drive(duration_s=200.0), seed=4)
+    assert sig["body"].mean() == pytest.approx(9.80665 + 0.15, abs=0.01)
+    assert sig["wheel"].mean() == pytest.approx(9.80665 - 0.10, abs=0.02)
 
 
 def _shockbench(*argv: str) -> subprocess.CompletedProcess[str]:
@@ -100,7 +99,8 @@ def test_heavy_corners_resting_near_the_bumpstop_get_no_service_damper() -> None
                "fr": second_sim.Corner(health=0.9, load_kg=640.0, friction_n=0.0),
                "rl": second_sim.rear_corner(health=0.9, load_kg=rear_load, friction_n=0.0),
                "rr": second_sim.rear_corner(health=0.9, load_kg=rear_load, friction_n=0.0)}
-    samples = csv_import.to_bus_samples(measured(second_sim.simulate_drive(drive, corners)))
+    sig = second_sim.simulate_drive(drive, corners)
+    samples = csv_import.to_bus_samples(second_sim.measured(sig))
     trace = run_ecu(samples, batch=True)
     confirmed = (trace.damper_dtc_status & 0x08) != 0
     assert not confirmed.any(), confirmed.any(axis=0)
