@@ -452,7 +452,8 @@ def _isqrt(x):
 def _solve_nb(ax, rr, ry, cnt2, cnt4, vms, sat, cs, flag):
     """DamperEstimator._solve on copies; stores them only when no fallback was flagged.
     cs: forget_shift ridge period period_recip_q23 conf_data_q30 conf_spread_q30
-    h_ema_shift conf_ticks_full, then per corner health_gain ms_gain ms_floor ms_worn_ref."""
+    h_ema_shift conf_ticks_full, then per corner health_gain ms_gain ms_floor ms_worn_ref,
+    the bush coefficients (24-26), per corner ms_design (27-30)."""
     kf = cs[0]
     ridge = cs[1]
     period = cs[2]
@@ -477,7 +478,12 @@ def _solve_nb(ax, rr, ry, cnt2, cnt4, vms, sat, cs, flag):
     for c in (cl, cr):
         ms = vms[c]
         c4[11, c] = _isqrt(ms if ms > 0 else 0)
-    if not (n_new == 0 or cnt2[2, ax] < period):
+    if n_new == 0:
+        for c in (cl, cr):
+            dm = c4[9, c] - cs[27 + c]
+            if dm > 0:
+                c4[9, c] -= (dm + 7) >> 3
+    elif cnt2[2, ax] >= period:
         th = np.zeros(10, np.int64)
         e = np.zeros(10, np.int64)
         e_r = _solve_normal(rrf, ryf, ridge, st, cl, flag, th, e)
@@ -909,7 +915,8 @@ class BatchEcu:
                             est._period_recip_q23, est._conf_data_q30, est._conf_spread_q30,
                             cal.h_ema_shift, cal.conf_ticks_full, *cal.health_gain_q16,
                             *cal.ms_gain_q16, *cal.ms_floor_kg, *cal.ms_worn_ref_kg,
-                            cal.bush_b0_q30, cal.bush_b1_q30, cal.bush_na1_q30],
+                            cal.bush_b0_q30, cal.bush_b1_q30, cal.bush_na1_q30,
+                            *cal.ms_design_kg],
                            dtype=np.int64)
         self.flag = np.zeros(1, dtype=np.int64)
         self.python_solves = 0  # window ends that needed the streaming (Python) solve

@@ -232,7 +232,12 @@ class FloatEstimator:
                         vrms[c] = np.sqrt(max(vms[c], 0.0))
                     n_new = n_acc[ax]
                     n_acc[ax] = 0
-                    if n_new == 0 or valid[ax] < per:
+                    if n_new == 0:
+                        for c in (cl, cr):
+                            if ms_gate[c] > ms_design[c]:
+                                ms_gate[c] -= (ms_gate[c] - ms_design[c]) / 8.0
+                        continue
+                    if valid[ax] < per:
                         continue
                     th = np.linalg.lstsq(rr[ax], ry[ax], rcond=None)[0]
                     for side, c in ((0, cl), (1, cr)):

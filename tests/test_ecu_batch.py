@@ -4,6 +4,8 @@ inputs (full scale, stuck channels, missing samples, operation-cycle restarts)."
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -14,6 +16,7 @@ from ecu.core.estimator import NO_VERDICT_LOAD, ROAD_TOO_ROUGH, SENSOR_FAULT, WO
 from ecu.core.pipeline import CoreInput, EcuCore
 from plant.scenario import Scenario
 from plant.sim import run
+from tools.evaluation.campaign import ecu_view, select, suite_runs
 
 CAL = load_calibration(None)
 CORNERS = ("fl", "fr", "rl", "rr")
@@ -67,12 +70,23 @@ DRIVES = {
 }
 
 
+
+def _standstill_start() -> tuple[np.ndarray, np.ndarray]:
+    """The first 60 s of campaign run full-019 (stop-and-go from a standstill, class A, heavy
+    front): noise-only solves at the start leave a gate load of up to 5318 kg, whole periods
+    are dropped, and the gate's load relaxes (the n_new == 0 path of the solve)."""
+    spec = dataclasses.replace(select(suite_runs("full"), ["full-019"])[0], duration_s=60.0)
+    return _counts(ecu_view(spec, run(spec.scenario())))
+
+
 @pytest.fixture(scope="module")
 def drives() -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    return {name: _counts(run(sc)) for name, sc in DRIVES.items()}
+    out = {name: _counts(run(sc)) for name, sc in DRIVES.items()}
+    out["standstill-start-A"] = _standstill_start()
+    return out
 
 
-@pytest.mark.parametrize("name", list(DRIVES))
+@pytest.mark.parametrize("name", [*DRIVES, "standstill-start-A"])
 def test_batch_equals_streaming_on_simulated_drives(
         drives: dict[str, tuple[np.ndarray, np.ndarray]], name: str) -> None:
     body, wheel = drives[name]

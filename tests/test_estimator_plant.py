@@ -155,6 +155,29 @@ def test_log_starting_while_driving_needs_no_standstill() -> None:
     _check_verdicts(states, health, truth)
 
 
+def test_a_wrong_load_in_the_stop_gate_cannot_lock_the_axles_out() -> None:
+    """A gate load far above the truth (a noise-only solve at a standstill left 941-4270 kg
+    in full-019 of the campaign) moves the stop gate past the stop: every sample is dropped,
+    so the load could never be re-estimated and the corners stayed ROAD_TOO_ROUGH. The
+    gate's load relaxes to the design load in each period that drops everything."""
+    truth = (0.7, 1.0, 1.0, 0.9)
+    body, wheel = _sim("C", 60.0, 170.0, truth)
+    est = DamperEstimator(CAL)
+    ok = (True,) * 4
+    states, health = [], []
+    for n, (b, w) in enumerate(zip(body.tolist(), wheel.tolist(), strict=True)):
+        if n == 40 * FS:
+            assert min(est.n_est) >= CAL.load_gate_min_est  # the gate uses its load
+            est.ms_gate_kg = [4000] * 4
+        est.step(tuple(b), tuple(w), ok)
+        if (n + 1) % FS == 0:
+            states.append(list(est.state))
+            health.append([h / 32768 for h in est.h_ema_q15])
+    states_a = np.array(states)
+    assert (states_a[41:50] == ROAD_TOO_ROUGH).all()  # the wrong load shuts the gate at first
+    _check_verdicts(states_a, np.array(health), truth)
+
+
 def test_heavy_front_on_its_bumpstop_gets_no_verdict_never_a_false_one() -> None:
     truth = (1.0, 0.9, 0.7, 1.0)
     states, _ = _estimate(*_sim("C", 60.0, 150.0, truth, load=(700.0, 700.0, 480.0, 480.0)))
@@ -218,8 +241,8 @@ def _campaign() -> tuple[tuple[tuple[str, float, float, float, int, float], ...]
 @pytest.mark.slow
 def test_campaign_grid_no_false_worn_and_achieved_bounds() -> None:
     """16 random runs of 200 s (classes B-D, front 500-640 kg, friction 0-150 N): no false
-    WORN; achieved on the current plant (docs/estimator.md): |h error| p95 0.062 (max
-    0.099) where OK/WORN, 16 of 37 worn corners confirmed (3 consecutive WORN windows; 24
+    WORN; achieved on the current plant (docs/estimator.md): |h error| p95 0.067 (max
+    0.097) where OK/WORN, 16 of 37 worn corners confirmed (3 consecutive WORN windows; 24
     with the 560 / 490 kg WORN reference of before, which the second simulator showed to
     raise false alarms on heavy corners near their stop)."""
     false_worn, errors, n_confirmed, n_worn = _campaign()
@@ -229,7 +252,7 @@ def test_campaign_grid_no_false_worn_and_achieved_bounds() -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="known gap: issue target p95 <= 0.05 not met (0.062; "
+@pytest.mark.xfail(strict=True, reason="known gap: issue target p95 <= 0.05 not met (0.067; "
                    "friction 100-150 N and class D fronts, docs/estimator.md Status)")
 def test_campaign_grid_issue_error_target() -> None:
     _, errors, _, _ = _campaign()

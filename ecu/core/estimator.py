@@ -349,7 +349,17 @@ class DamperEstimator:
         for c in (cl, cr):
             ms = self.vms[c]
             self.vrel_rms_q8v[c] = isqrt_u64(ms if ms > 0 else 0)
-        if n_new == 0 or self.valid_ticks[ax] < cal.solve_period_ticks:
+        if n_new == 0:
+            # The stop gate dropped the whole period. If that came from the static shift
+            # of the gate's load, the load cannot be re-estimated while the gate stays
+            # shut: relax the gate's load towards the design load, so a wrong load (an
+            # estimate from a standstill, a load that changed) cannot lock the axle out.
+            for c in (cl, cr):
+                dm = self.ms_gate_kg[c] - cal.ms_design_kg[c]
+                if dm > 0:
+                    self.ms_gate_kg[c] -= (dm + 7) >> 3
+            return
+        if self.valid_ticks[ax] < cal.solve_period_ticks:
             return
         th, e, e_r = solve_normal_q30(rr, ry, N_REGRESSORS, cal.ridge_q30, sat)
         for side, c in ((0, cl), (1, cr)):
