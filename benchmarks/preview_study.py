@@ -8,7 +8,8 @@ h/Kt, F_f/Kt and K_arb/Kt enter linearly: h comes out in absolute terms, without
 sprung mass, so the load (and the light/heavy ambiguity of the body-side estimator)
 does not appear. Inputs: the int16 accelerometer counts and the speed only; the plant's
 truth is used for the comparison. Usage:
-python benchmarks/preview_study.py [--road C] [--kph 54] [--band-hz 3 20] [--seconds 120]
+python benchmarks/preview_study.py [--road C] [--kph 54] [--band-hz 3 20] [--bush] [--seconds 120]
+python benchmarks/preview_study.py --suite full [--jobs 2]   (every corner of the campaign)
 """
 
 from __future__ import annotations
@@ -24,10 +25,12 @@ from scipy import signal
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from dbc import ACCEL_LSB_MPS2  # noqa: E402
+from ecu.calibration_design import VehicleData, linear_slope_ns_per_m  # noqa: E402
 from plant.damper import curve_arrays  # noqa: E402
 from plant.params import FRONT_CORNER, REAR_CORNER, VehicleParams  # noqa: E402
 from plant.scenario import Scenario  # noqa: E402
 from plant.sim import run  # noqa: E402
+from tools.evaluation.campaign import RunSpec, ecu_view, suite_runs  # noqa: E402
 
 FS_HZ = 200.0
 MU_KG = np.array([FRONT_CORNER.mus_kg] * 2 + [REAR_CORNER.mus_kg] * 2)
@@ -47,6 +50,17 @@ def _nominal_force_n(v_comp_mps: np.ndarray) -> np.ndarray:
     return -np.interp(-v_comp_mps, _VEL, _FORCE)
 
 
+def _bush_lead_lag() -> tuple[np.ndarray, np.ndarray]:
+    """The ECU's nominal top-mount bush in series with the damper, (1 + tau_b s) / (1 + tau s)
+    (ecu/calibration_design.py, bush_q30), in float."""
+    vd = VehicleData()
+    k = vd.topmount_k_n_per_m
+    assert k is not None
+    tau_b = vd.topmount_c_ns_per_m / k
+    tau = (linear_slope_ns_per_m(vd) + vd.topmount_c_ns_per_m) / k
+    return signal.bilinear([tau_b, 1.0], [tau, 1.0], fs=FS_HZ)
+
+
 def _chain(x: np.ndarray, n_hp: int, n_li: int) -> np.ndarray:
     for _ in range(n_hp):
         x = signal.lfilter(*_HP1, x)
@@ -56,7 +70,7 @@ def _chain(x: np.ndarray, n_hp: int, n_li: int) -> np.ndarray:
 
 
 def estimate(body_counts: np.ndarray, wheel_counts: np.ndarray, speed_kph: np.ndarray,
-             band_hz: tuple[float, float] = (3.0, 20.0),
+             band_hz: tuple[float, float] = (3.0, 20.0), bush: bool = False,
              skip_s: float = 30.0) -> list[dict[str, float]]:
     """Per track (left, right): Kt (N/mm), h front, h rear, R^2 of the preview balance.
 
@@ -86,6 +100,10 @@ def estimate(body_counts: np.ndarray, wheel_counts: np.ndarray, speed_kph: np.nd
     rem = _nominal_force_n(v) - C0_NS_PER_M * v
     damper = C0_NS_PER_M * v + np.stack([_chain(rem[:, c], 4, 0) for c in range(4)], 1)
     fric = np.stack([_chain(np.tanh(v[:, c] / 0.005), 4, 0) for c in range(4)], 1)
+    if bush:
+        lead_lag = _bush_lead_lag()
+        damper = np.stack([signal.lfilter(*lead_lag, damper[:, c]) for c in range(4)], 1)
+        fric = np.stack([signal.lfilter(*lead_lag, fric[:, c]) for c in range(4)], 1)
     known = MU_KG * a_w + KS_N_PER_M * x  # wheel inertia + spring force (N)
     keep = (speed_kph > 20.0) & (t > skip_s) & (t_rear < t[-1] - 1.0)
     out = []
@@ -123,6 +141,48 @@ CASES: dict[str, dict[str, object]] = {
 }
 
 
+def _suite_run(spec: RunSpec) -> tuple[RunSpec, list[float]]:
+    """One campaign run (the ECU's view: start offset, extra sensor errors, range): the
+    preview estimate (bush term on) of each corner, FL FR RL RR."""
+    view = ecu_view(spec, run(spec.scenario()))
+    body = np.stack([view.body_raw[c] for c in view.corners], 1).astype(float)
+    wheel = np.stack([view.wheel_raw[c] for c in view.corners], 1).astype(float)
+    try:
+        left, right = estimate(body, wheel, np.asarray(view.speed_kph, float), bush=True)
+        h = [left["h_front"], right["h_front"], left["h_rear"], right["h_rear"]]
+    except ValueError:  # too little driving above 20 km/h
+        h = [float("nan")] * 4
+    return spec, h
+
+
+def suite_errors(suite: str, jobs: int) -> None:
+    """|h_preview - h| of every corner of a campaign suite, by road class and by factor."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(jobs) as pool:
+        results = list(pool.map(_suite_run, suite_runs(suite)))
+    rows = []
+    for spec, h in results:
+        for h_est, h_true in zip(h, spec.health, strict=True):
+            if np.isfinite(h_est):
+                rows.append((spec, abs(h_est - h_true)))
+    groups: dict[str, list[float]] = {}
+    for spec, err in rows:
+        keys = ["all", f"class {spec.road_class}", f"model {spec.model}", f"range {spec.range_g:g} g",
+                "extra noise > 3 counts" if spec.extra_noise_counts > 3 else "extra noise <= 3",
+                "friction > 100 N" if spec.friction_n > 100 else "friction <= 100 N",
+                "rigid mount" if not spec.topmount else (
+                    "bush k x >= 1.2" if spec.topmount_k_scale >= 1.2 else "bush k x < 1.2")]
+        for k in keys:
+            groups.setdefault(k, []).append(err)
+    print(f"suite {suite}: {len(results)} runs, {len(rows)} corners with an estimate")
+    print("| group | corners | p50 | p95 |")
+    print("|---|---:|---:|---:|")
+    for k in sorted(groups):
+        e = np.array(groups[k])
+        print(f"| {k} | {e.size} | {np.percentile(e, 50):.3f} | {np.percentile(e, 95):.3f} |")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--seconds", type=float, default=120.0)
@@ -130,12 +190,20 @@ def main() -> None:
     parser.add_argument("--kph", type=float, default=54.0)
     parser.add_argument("--band-hz", type=float, nargs=2, default=(3.0, 20.0),
                         metavar=("LO", "HI"), help="band-pass of every term (default 3 20)")
+    parser.add_argument("--bush", action="store_true",
+                        help="pass damper and friction terms through the ECU's nominal bush")
+    parser.add_argument("--suite", choices=("quick", "full"), default=None,
+                        help="instead of the cases: every corner of a campaign suite")
+    parser.add_argument("--jobs", type=int, default=2)
     args = parser.parse_args()
+    if args.suite:
+        suite_errors(args.suite, args.jobs)
+        return
     band = (float(args.band_hz[0]), float(args.band_hz[1]))
     health = (0.7, 1.0, 0.9, 0.6)
     print(f"class {args.road}, {args.kph:g} km/h, {args.seconds:g} s, MEMS sensors, "
           f"true h FL FR RL RR = {health}, Kt {FRONT_CORNER.kt_n_per_m / 1e3:g} N/mm, "
-          f"band {band[0]:g}-{band[1]:g} Hz")
+          f"band {band[0]:g}-{band[1]:g} Hz, bush term {'on' if args.bush else 'off'}")
     print("| case | Kt L/R (N/mm) | h FL | h FR | h RL | h RR | R^2 L/R |")
     print("|---|---|---|---|---|---|---|")
     for name, kw in CASES.items():
@@ -144,7 +212,7 @@ def main() -> None:
         r = run(sc)
         body = np.stack([r.body_raw[c] for c in r.corners], 1).astype(float)
         wheel = np.stack([r.wheel_raw[c] for c in r.corners], 1).astype(float)
-        left, right = estimate(body, wheel, np.asarray(r.speed_kph, float), band)
+        left, right = estimate(body, wheel, np.asarray(r.speed_kph, float), band, args.bush)
         print(f"| {name} | {left['kt_n_per_mm']:.0f} / {right['kt_n_per_mm']:.0f} | "
               f"{left['h_front']:.3f} | {right['h_front']:.3f} | {left['h_rear']:.3f} | "
               f"{right['h_rear']:.3f} | {left['r2']:.3f} / {right['r2']:.3f} |")
