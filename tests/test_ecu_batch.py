@@ -70,7 +70,6 @@ DRIVES = {
 }
 
 
-
 def _standstill_start() -> tuple[np.ndarray, np.ndarray]:
     """The first 60 s of campaign run full-019 (stop-and-go from a standstill, class A, heavy
     front): noise-only solves at the start leave a gate load of up to 5318 kg, whole periods

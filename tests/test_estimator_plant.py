@@ -156,10 +156,10 @@ def test_log_starting_while_driving_needs_no_standstill() -> None:
 
 
 def test_a_wrong_load_in_the_stop_gate_cannot_lock_the_axles_out() -> None:
-    """A gate load far above the truth (a noise-only solve at a standstill left 941-4270 kg
-    in full-019 of the campaign) moves the stop gate past the stop: every sample is dropped,
-    so the load could never be re-estimated and the corners stayed ROAD_TOO_ROUGH. The
-    gate's load relaxes to the design load in each period that drops everything."""
+    """A gate load far above the truth (noise-only solves at a standstill left up to 5318 kg
+    in campaign run full-019) moves the stop gate past the stop: every sample is dropped, so
+    the load could never be re-estimated and the corners stayed ROAD_TOO_ROUGH. The gate's
+    load relaxes towards the design load in each period that drops everything."""
     truth = (0.7, 1.0, 1.0, 0.9)
     body, wheel = _sim("C", 60.0, 170.0, truth)
     est = DamperEstimator(CAL)

@@ -350,10 +350,11 @@ class DamperEstimator:
             ms = self.vms[c]
             self.vrel_rms_q8v[c] = isqrt_u64(ms if ms > 0 else 0)
         if n_new == 0:
-            # The stop gate dropped the whole period. If that came from the static shift
-            # of the gate's load, the load cannot be re-estimated while the gate stays
-            # shut: relax the gate's load towards the design load, so a wrong load (an
-            # estimate from a standstill, a load that changed) cannot lock the axle out.
+            # The whole period was dropped (stop gate, clips or missing frames). If the
+            # static shift of the gate's load did it, the load cannot be re-estimated while
+            # the gate stays shut: relax the gate's load towards the design load, so a
+            # wrong load (a noise-only solve at a standstill, a load that changed) cannot
+            # lock the axle out. A truly heavy corner reads heavy again once data flows.
             for c in (cl, cr):
                 dm = self.ms_gate_kg[c] - cal.ms_design_kg[c]
                 if dm > 0:
