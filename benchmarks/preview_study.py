@@ -168,7 +168,8 @@ def suite_errors(suite: str, jobs: int) -> None:
                 rows.append((spec, abs(h_est - h_true)))
     groups: dict[str, list[float]] = {}
     for spec, err in rows:
-        keys = ["all", f"class {spec.road_class}", f"model {spec.model}", f"range {spec.range_g:g} g",
+        keys = ["all", f"class {spec.road_class}", f"model {spec.model}",
+                f"range {spec.range_g:g} g",
                 "extra noise > 3 counts" if spec.extra_noise_counts > 3 else "extra noise <= 3",
                 "friction > 100 N" if spec.friction_n > 100 else "friction <= 100 N",
                 "rigid mount" if not spec.topmount else (
