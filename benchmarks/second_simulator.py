@@ -1,7 +1,7 @@
 """The ECU on data from a second, independent simulator (`tests/second_sim.py`).
 
-    python benchmarks/second_simulator.py [--stress] [--seed-offset N] [--jobs 2] [--max-s 600]
-                                          [--calibration JSON] [--out FILE.json]
+    python benchmarks/second_simulator.py [--stress [--heavy]] [--seed-offset N] [--jobs 2]
+                                          [--max-s 600] [--calibration JSON] [--out FILE.json]
 
 Every class A-D at 30, 60, 100 and 130 km/h, front loads 500, 566 and 640 kg (rears at the
 same fraction of their 480 kg design load), strut friction 0, 80 or 150 N (cycled), damper
@@ -37,15 +37,19 @@ CLASSES = "ABCD"
 SPEEDS_KPH = (30.0, 60.0, 100.0, 130.0)
 FRONT_LOADS_KG = (500.0, 566.0, 640.0)
 STRESS_FRONT_LOADS_KG = (600.0, 620.0, 640.0, 660.0)
+HEAVY_FRONT_LOADS_KG = (660.0, 680.0, 700.0, 700.0)  # on their stops: the stiffened band
 FRICTIONS_N = (0.0, 80.0, 150.0)
 HEALTHS = (1.0, 0.9, 0.75, 0.7, 0.5, 0.95, 0.8, 0.6)
 CORNERS = ("fl", "fr", "rl", "rr")
 
 
-def runs(max_s: float, stress: bool = False, seed_offset: int = 0) -> list[dict[str, Any]]:
-    """The grid; `stress`: every damper at h = 0.9 and heavy fronts (false-alarm check)."""
+def runs(max_s: float, stress: bool = False, seed_offset: int = 0,
+         heavy: bool = False) -> list[dict[str, Any]]:
+    """The grid; `stress`: every damper at h = 0.9 and heavy fronts (false-alarm check);
+    `heavy` with `stress`: fronts of 660-700 kg, resting on their bumpstops."""
     out = []
-    loads = STRESS_FRONT_LOADS_KG if stress else FRONT_LOADS_KG
+    loads = (HEAVY_FRONT_LOADS_KG if heavy else STRESS_FRONT_LOADS_KG) if stress else (
+        FRONT_LOADS_KG)
     for k, (cls, kph, load) in enumerate(itertools.product(CLASSES, SPEEDS_KPH, loads)):
         healths = [0.9] * 4 if stress else [HEALTHS[(k + j) % len(HEALTHS)] for j in range(4)]
         out.append({"run": f"2nd-{k:02d}", "road_class": cls, "speed_kph": kph,
@@ -115,10 +119,14 @@ def main() -> int:
                         "600-660 kg (64 runs)")
     parser.add_argument("--seed-offset", type=int, default=0, metavar="N",
                         help="added to every run's seed: another draw of the same grid")
+    parser.add_argument("--heavy", action="store_true",
+                        help="with --stress: fronts 660-700 kg, on their bumpstops")
     args = parser.parse_args()
+    if args.heavy and not args.stress:
+        parser.error("--heavy needs --stress")
     t0 = time.perf_counter()
     with ProcessPoolExecutor(args.jobs) as pool:
-        grid = runs(args.max_s, args.stress, args.seed_offset)
+        grid = runs(args.max_s, args.stress, args.seed_offset, args.heavy)
         results = list(pool.map(one, grid, [args.calibration] * len(grid)))
     s = summary(results)
     print(f"{len(results)} runs, {s['corners']} corners, {time.perf_counter() - t0:.0f} s")

@@ -453,7 +453,8 @@ def _solve_nb(ax, rr, ry, cnt2, cnt4, vms, sat, cs, flag):
     """DamperEstimator._solve on copies; stores them only when no fallback was flagged.
     cs: forget_shift ridge period period_recip_q23 conf_data_q30 conf_spread_q30
     h_ema_shift conf_ticks_full, then per corner health_gain ms_gain ms_floor ms_worn_ref,
-    the bush coefficients (24-26), per corner ms_design (27-30)."""
+    the bush coefficients (24-26), per corner ms_design (27-30), ms_min (31-34),
+    ms_worn_ref_stiff (35-38)."""
     kf = cs[0]
     ridge = cs[1]
     period = cs[2]
@@ -502,7 +503,8 @@ def _solve_nb(ax, rr, ry, cnt2, cnt4, vms, sat, cs, flag):
             ms_kg = (ms_q4 + 8) >> 4 if ms_q4 > 0 else 0
             ms_kg = ms_kg if ms_kg < 0x7FFF else 0x7FFF
             c4[8, c] = ms_kg
-            hw = _raise_to_load(hq, cs[20 + c], ms_kg, st, c)
+            ref = cs[20 + c] if ms_kg >= cs[31 + c] else cs[35 + c]
+            hw = _raise_to_load(hq, ref, ms_kg, st, c)
             hq = _raise_to_load(hq, cs[16 + c], ms_kg, st, c)
             c4[3, c] = hq
             if c4[7, c] == 0:
@@ -812,7 +814,7 @@ def _kernel(k, phase, t_end, body_in, wheel_in, ok_in,
                 s = 0
             elif cnt4[0, c] or cnt4[2, c] > rough_stop_frac:
                 s = 5
-            elif cnt4[7, c] and (cnt4[8, c] < cal_rem[5, c] or cnt4[8, c] > cal_rem[6, c]):
+            elif cnt4[7, c] and (cnt4[8, c] < cal_rem[10, c] or cnt4[8, c] > cal_rem[6, c]):
                 s = 7
             elif cnt4[11, c] < vrel_min:
                 s = 4
@@ -831,6 +833,8 @@ def _kernel(k, phase, t_end, body_in, wheel_in, ok_in,
                     vd = 2
                 cnt4[12, c] = vd
                 s = vd
+                if vd != 3 and cnt4[8, c] < cal_rem[5, c]:
+                    s = 7  # stiffened: a worn verdict or none, never OK
             cnt4[13, c] = s
         # ---- EcuCore.step: window-end reports, DTC manager, outputs
         window_end = ticks % period == 0
@@ -916,7 +920,7 @@ class BatchEcu:
                             cal.h_ema_shift, cal.conf_ticks_full, *cal.health_gain_q16,
                             *cal.ms_gain_q16, *cal.ms_floor_kg, *cal.ms_worn_ref_kg,
                             cal.bush_b0_q30, cal.bush_b1_q30, cal.bush_na1_q30,
-                            *cal.ms_design_kg],
+                            *cal.ms_design_kg, *cal.ms_min_kg, *cal.ms_worn_ref_stiff_kg],
                            dtype=np.int64)
         self.flag = np.zeros(1, dtype=np.int64)
         self.python_solves = 0  # window ends that needed the streaming (Python) solve
@@ -939,7 +943,7 @@ class BatchEcu:
             1 if core.dtc.config.damper_requires_sensor_tests_complete else 0, nrem,
             1 if python_solve else 0, cal.flat_clip_min_raw],
             dtype=np.int64)
-        rem = np.zeros((10, max(nrem, 4)), dtype=np.int64)
+        rem = np.zeros((11, max(nrem, 4)), dtype=np.int64)
         rem[0, :nrem] = cal.rem_v_q8v
         rem[1, :nrem] = cal.rem_comp_q8v
         rem[2, :nrem] = cal.rem_reb_q8v
@@ -950,6 +954,7 @@ class BatchEcu:
         rem[7, :4] = cal.ms_design_kg
         rem[8, :4] = cal.travel_per_kg_q8x
         rem[9, :4] = cal.stop_gate_travel_q8x
+        rem[10, :4] = cal.ms_stiff_min_kg
         self.rem = rem
         kinds = core.dtc.config.kinds
         dcfg = np.zeros((N_DTC, 10), dtype=np.int64)

@@ -56,6 +56,14 @@ class VehicleData:
     # above, the static position is within the stop margin
     ms_min_kg: tuple[float, float, float, float] = (430.0, 430.0, 365.0, 365.0)
     ms_max_kg: tuple[float, float, float, float] = (655.0, 655.0, 555.0, 555.0)
+    # A load estimate in ms_stiff_min_kg..ms_min_kg is a corner stiffened by its stop (a
+    # 700 kg front on its stop reads ~350 kg): judged only for WORN, never OK, with h
+    # rescaled to ms_worn_ref_stiff_kg. h = 0.9 then stays above 0.80 up to 1.125 x 680 =
+    # 765 kg under the equal-factor model; the second simulator's 660-700 kg fronts on
+    # their stops read h / ms about 2 % below it, and 622 kg gave 6 false of 256 there,
+    # 680 none. Full suite 61 -> 73 of 127 detected, 0 false (docs/estimator.md).
+    ms_stiff_min_kg: tuple[float, float, float, float] = (340.0, 340.0, 288.0, 288.0)
+    ms_worn_ref_stiff_kg: tuple[float, float, float, float] = (680.0, 680.0, 594.0, 594.0)
     friction_v0_mps: float = 0.005
     lp_hz: float = 8.0  # low enough that the top-mount series compliance stays small
     bp_shift: int = 7  # HP1 corner ~ 0.25 Hz
@@ -160,6 +168,9 @@ def design(vd: VehicleData | None = None) -> Calibration:
         ms_floor_kg=tuple(int(round(m)) for m in vd.ms_floor_kg),  # type: ignore[arg-type]
         ms_worn_ref_kg=tuple(int(round(m)) for m in vd.ms_worn_ref_kg),  # type: ignore[arg-type]
         ms_min_kg=tuple(int(round(m)) for m in vd.ms_min_kg),  # type: ignore[arg-type]
+        ms_stiff_min_kg=tuple(int(round(m)) for m in vd.ms_stiff_min_kg),  # type: ignore[arg-type]
+        ms_worn_ref_stiff_kg=tuple(  # type: ignore[arg-type]
+            int(round(m)) for m in vd.ms_worn_ref_stiff_kg),
         ms_max_kg=tuple(int(round(m)) for m in vd.ms_max_kg),  # type: ignore[arg-type]
         wheel_clip_raw=32000,
         body_clip_raw=32000,

@@ -246,8 +246,10 @@ class FloatEstimator:
                         hq = float(np.clip(th[2 + side] / th[side] * hgain[c], 0.0, 2.0))
                         ms_est[c] = mgain[c] / th[side]
                         hw = hq
-                        if 0.0 < ms_est[c] < cal.ms_worn_ref_kg[c]:
-                            hw = min(hq * cal.ms_worn_ref_kg[c] / ms_est[c], 65535 / 32768.0)
+                        ref = (cal.ms_worn_ref_kg[c] if ms_est[c] >= cal.ms_min_kg[c]
+                               else cal.ms_worn_ref_stiff_kg[c])
+                        if 0.0 < ms_est[c] < ref:
+                            hw = min(hq * ref / ms_est[c], 65535 / 32768.0)
                         if 0.0 < ms_est[c] < cal.ms_floor_kg[c]:
                             hq = min(hq * cal.ms_floor_kg[c] / ms_est[c], 65535 / 32768.0)
                         ms_gate[c] = ms_est[c] if n_est[c] == 0 else (
@@ -287,7 +289,7 @@ class FloatEstimator:
                 s = INIT
             elif rough_hold[c] or stop_frac[c] > cal.rough_stop_frac_q15 / 32768.0:
                 s = ROAD_TOO_ROUGH
-            elif n_est[c] and not cal.ms_min_kg[c] <= ms_est[c] <= cal.ms_max_kg[c]:
+            elif n_est[c] and not cal.ms_stiff_min_kg[c] <= ms_est[c] <= cal.ms_max_kg[c]:
                 s = NO_VERDICT_LOAD
             elif vrms[c] < cal.vrel_min_q8v:
                 s = NOT_ENOUGH_EXCITATION
@@ -306,5 +308,7 @@ class FloatEstimator:
                     v = OK
                 verdict[c] = v
                 s = v
+                if v != WORN and ms_est[c] < cal.ms_min_kg[c]:
+                    s = NO_VERDICT_LOAD
             out.append(s)
         return out

@@ -67,6 +67,10 @@ DRIVES = {
                               seed=11),
     "rough-D-fast": Scenario(road_class="D", speed_kph=100.0, duration_s=60.0, sensor="mems",
                              health=(0.75, 0.7, 0.9, 1.0), seed=7),
+    # 650 kg fronts on their stops: loads read in the stiffened band (WORN or no verdict)
+    "stiffened-worn-C": Scenario(road_class="C", speed_kph=60.0, duration_s=150.0,
+                                 sensor="mems", health=(0.5, 0.9, 1.0, 0.7),
+                                 load_kg=(650.0, 650.0, 480.0, 480.0), seed=5),
 }
 
 
@@ -97,6 +101,8 @@ def test_batch_equals_streaming_on_simulated_drives(
     if name == "worn-ramp-C":  # the DTC path moved: worn corners confirmed
         assert ref["dtc_status"][-1, 0] & CDTC and ref["dtc_status"][-1, 3] & CDTC
         assert (ref["state"] == WORN).any()
+    if name == "stiffened-worn-C":  # the worn front is judged in the stiffened band
+        assert (ref["state"][:, 0] == WORN).any() and (ref["state"][:, 1] == NO_VERDICT_LOAD).any()
     if name == "heavy-front-C":
         assert (ref["state"][:, :2] == NO_VERDICT_LOAD).any() or (
             ref["state"][:, :2] == ROAD_TOO_ROUGH).any()

@@ -6,12 +6,14 @@ recorded ECU result. Fast cases run by default; the campaign grid is @pytest.mar
 
 from __future__ import annotations
 
+import dataclasses
 from functools import cache
 
 import numpy as np
 import pytest
 
 from ecu.calibration_io import load_calibration
+from ecu.core.calibration import Calibration
 from ecu.core.dtc import CDTC, DTC_CODES, TF
 from ecu.core.estimator import NO_VERDICT_LOAD, OK, ROAD_TOO_ROUGH, WORN, DamperEstimator
 from ecu.core.pipeline import CoreInput, EcuCore
@@ -176,6 +178,39 @@ def test_a_wrong_load_in_the_stop_gate_cannot_lock_the_axles_out() -> None:
     states_a = np.array(states)
     assert (states_a[41:50] == ROAD_TOO_ROUGH).all()  # the wrong load shuts the gate at first
     _check_verdicts(states_a, np.array(health), truth)
+
+
+def _estimate_with_load(body: np.ndarray, wheel: np.ndarray,
+                        cal: Calibration = CAL) -> tuple[np.ndarray, np.ndarray]:
+    """States and load estimates (kg) after every 1 s window."""
+    est = DamperEstimator(cal)
+    ok = (True,) * 4
+    states, loads = [], []
+    for n, (b, w) in enumerate(zip(body.tolist(), wheel.tolist(), strict=True)):
+        est.step(tuple(b), tuple(w), ok)
+        if (n + 1) % FS == 0:
+            states.append(list(est.state))
+            loads.append(list(est.ms_est_kg))
+    return np.array(states), np.array(loads)
+
+
+def test_a_worn_front_stiffened_on_its_stop_is_judged_worn_never_ok() -> None:
+    """650 kg fronts rest 1 mm into their bumpstop: the load reads ~350 kg, below ms_min
+    (430). Such a corner is judged only for WORN, against the stiffened-corner reference
+    (680 kg, which keeps h = 0.9 OK up to 765 kg): the h = 0.5 front is WORN, the h = 0.9
+    front never, and no corner is OK while its load reads below ms_min. With the band
+    closed (ms_stiff_min_kg = ms_min_kg, as before) the worn front gets no verdict."""
+    truth = (0.5, 0.9, 1.0, 0.7)
+    body, wheel = _sim("C", 60.0, 200.0, truth, seed=5, load=(650.0, 650.0, 480.0, 480.0))
+    states, loads = _estimate_with_load(body, wheel)
+    assert CAL.ms_stiff_min_kg[0] <= loads[-1, 0] < CAL.ms_min_kg[0]  # the stiffened band
+    worn = (states[:, 0] == WORN).astype(int)
+    assert (np.convolve(worn, np.ones(3, int), "valid") >= 3).any() and states[-1, 0] == WORN
+    assert not (states[:, 1] == WORN).any()
+    assert not ((states == OK) & (loads < np.array(CAL.ms_min_kg))).any()
+    closed = dataclasses.replace(CAL, ms_stiff_min_kg=CAL.ms_min_kg)
+    states_closed, _ = _estimate_with_load(body, wheel, closed)
+    assert not (states_closed[:, 0] == WORN).any()
 
 
 def test_heavy_front_on_its_bumpstop_gets_no_verdict_never_a_false_one() -> None:

@@ -62,6 +62,10 @@ class Calibration:
     ms_floor_kg: tuple[int, int, int, int]  # lightest plausible load: below, h is rescaled
     ms_worn_ref_kg: tuple[int, int, int, int]  # WORN must hold with h rescaled to this load
     ms_min_kg: tuple[int, int, int, int]  # below: spring term stiffer than the spring (stop)
+    # ms_stiff_min_kg <= load estimate < ms_min_kg: a stiffened corner, judged only for WORN,
+    # with h rescaled to ms_worn_ref_stiff_kg (which covers the heaviest corner); below: none
+    ms_stiff_min_kg: tuple[int, int, int, int]
+    ms_worn_ref_stiff_kg: tuple[int, int, int, int]
     ms_max_kg: tuple[int, int, int, int]  # above: static position too close to the stop
     # Gating and verdicts.
     wheel_clip_raw: int  # |wheel counts| >= this: road too rough (sensor full scale)
@@ -111,14 +115,15 @@ class Calibration:
                 raise ValueError(f"calibration {name} needs {n} entries")
         for name in ("health_gain_q16", "ms_design_kg", "ms_gain_q16", "travel_per_kg_q8x",
                      "stop_gate_travel_q8x", "ms_floor_kg", "ms_worn_ref_kg", "ms_min_kg",
-                     "ms_max_kg"):
+                     "ms_max_kg", "ms_stiff_min_kg", "ms_worn_ref_stiff_kg"):
             if len(getattr(self, name)) != N_CORNERS:
                 raise ValueError(f"calibration {name} needs 4 entries (FL FR RL RR)")
         if not 0 < self.ok_q15 < 65536 or not 0 < self.worn_q15 <= self.ok_q15:
             raise ValueError("calibration needs 0 < worn_q15 <= ok_q15")
         if self.solve_period_ticks < 2 or self.solve_period_ticks % 2:
             raise ValueError("calibration solve_period_ticks must be even and >= 2")
-        for name in ("ms_floor_kg", "ms_worn_ref_kg", "ms_min_kg", "ms_max_kg"):
+        for name in ("ms_floor_kg", "ms_worn_ref_kg", "ms_min_kg", "ms_max_kg",
+                     "ms_stiff_min_kg", "ms_worn_ref_stiff_kg"):
             if any(not 1 <= m <= 0x7FFF for m in getattr(self, name)):
                 raise ValueError(f"calibration {name} must be 1..32767 kg")
         if not 0 < self.flat_clip_min_raw <= 32767:
@@ -129,3 +134,9 @@ class Calibration:
                              "0 <= -a1 < 1 (a stable first-order section)")
         if any(lo >= hi for lo, hi in zip(self.ms_min_kg, self.ms_max_kg, strict=True)):
             raise ValueError("calibration needs ms_min_kg < ms_max_kg at every corner")
+        if any(s > m for s, m in zip(self.ms_stiff_min_kg, self.ms_min_kg, strict=True)):
+            raise ValueError("calibration needs ms_stiff_min_kg <= ms_min_kg at every corner")
+        if any(r < w for r, w in zip(self.ms_worn_ref_stiff_kg, self.ms_worn_ref_kg,
+                                     strict=True)):
+            raise ValueError("calibration needs ms_worn_ref_stiff_kg >= ms_worn_ref_kg at "
+                             "every corner")

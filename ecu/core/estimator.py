@@ -382,7 +382,11 @@ class DamperEstimator:
             # The WORN decision uses a stronger rescaling (to ms_worn_ref_kg): a corner
             # judged worn must be worn even at that load, so a heavy, stiffened corner
             # can read low but never "service damper" (a false alarm is worse than none).
-            hw = _raise_to_load(hq, cal.ms_worn_ref_kg[c], ms_kg)
+            # A load below ms_min_kg (stiffened on its stop) is judged against a reference
+            # that covers the heaviest corner (ms_worn_ref_stiff_kg), and only for WORN.
+            ref = cal.ms_worn_ref_kg[c] if ms_kg >= cal.ms_min_kg[c] else (
+                cal.ms_worn_ref_stiff_kg[c])
+            hw = _raise_to_load(hq, ref, ms_kg)
             hq = _raise_to_load(hq, cal.ms_floor_kg[c], ms_kg)
             self.health_q15[c] = hq
             if self.n_est[c] == 0:
@@ -418,7 +422,7 @@ class DamperEstimator:
                 # clipped sensors, or the stop is reached so often that the spring-damper
                 # model does not hold: no verdict rather than a wrong one
                 s = ROAD_TOO_ROUGH
-            elif self.n_est[c] and (self.ms_est_kg[c] < cal.ms_min_kg[c]
+            elif self.n_est[c] and (self.ms_est_kg[c] < cal.ms_stiff_min_kg[c]
                                     or self.ms_est_kg[c] > cal.ms_max_kg[c]):
                 s = NO_VERDICT_LOAD
             elif self.vrel_rms_q8v[c] < cal.vrel_min_q8v:
@@ -438,6 +442,8 @@ class DamperEstimator:
                     v = OK
                 self.verdict[c] = v
                 s = v
+                if v != WORN and self.ms_est_kg[c] < cal.ms_min_kg[c]:
+                    s = NO_VERDICT_LOAD  # stiffened: a worn verdict or none, never OK
             self.state[c] = s
 
     # ------------------------------------------------------------------ outputs
