@@ -35,17 +35,25 @@ def _sim(road: str, kph: float, dur_s: float, health: tuple[float, ...], seed: i
     return body, wheel
 
 
-def _estimate(body: np.ndarray, wheel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """States and smoothed health (fraction) after every 1 s window."""
-    est = DamperEstimator(CAL)
+def _estimate_all(body: np.ndarray, wheel: np.ndarray, cal: Calibration = CAL
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """States, smoothed health (fraction) and load estimates (kg) after every 1 s window."""
+    est = DamperEstimator(cal)
     ok = (True,) * 4
-    states, health = [], []
+    states, health, loads = [], [], []
     for n, (b, w) in enumerate(zip(body.tolist(), wheel.tolist(), strict=True)):
         est.step(tuple(b), tuple(w), ok)
         if (n + 1) % FS == 0:
             states.append(list(est.state))
             health.append([h / 32768 for h in est.h_ema_q15])
-    return np.array(states), np.array(health)
+            loads.append(list(est.ms_est_kg))
+    return np.array(states), np.array(health), np.array(loads)
+
+
+def _estimate(body: np.ndarray, wheel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """States and smoothed health (fraction) after every 1 s window."""
+    states, health, _ = _estimate_all(body, wheel)
+    return states, health
 
 
 def _check_verdicts(states: np.ndarray, health: np.ndarray, truth: tuple[float, ...],
@@ -180,20 +188,6 @@ def test_a_wrong_load_in_the_stop_gate_cannot_lock_the_axles_out() -> None:
     _check_verdicts(states_a, np.array(health), truth)
 
 
-def _estimate_with_load(body: np.ndarray, wheel: np.ndarray,
-                        cal: Calibration = CAL) -> tuple[np.ndarray, np.ndarray]:
-    """States and load estimates (kg) after every 1 s window."""
-    est = DamperEstimator(cal)
-    ok = (True,) * 4
-    states, loads = [], []
-    for n, (b, w) in enumerate(zip(body.tolist(), wheel.tolist(), strict=True)):
-        est.step(tuple(b), tuple(w), ok)
-        if (n + 1) % FS == 0:
-            states.append(list(est.state))
-            loads.append(list(est.ms_est_kg))
-    return np.array(states), np.array(loads)
-
-
 def test_a_worn_front_stiffened_on_its_stop_is_judged_worn_never_ok() -> None:
     """650 kg fronts rest 1 mm into their bumpstop: the load reads ~350 kg, below ms_min
     (430). Such a corner is judged only for WORN, against the stiffened-corner reference
@@ -202,14 +196,14 @@ def test_a_worn_front_stiffened_on_its_stop_is_judged_worn_never_ok() -> None:
     closed (ms_stiff_min_kg = ms_min_kg, as before) the worn front gets no verdict."""
     truth = (0.5, 0.9, 1.0, 0.7)
     body, wheel = _sim("C", 60.0, 200.0, truth, seed=5, load=(650.0, 650.0, 480.0, 480.0))
-    states, loads = _estimate_with_load(body, wheel)
+    states, _, loads = _estimate_all(body, wheel)
     assert CAL.ms_stiff_min_kg[0] <= loads[-1, 0] < CAL.ms_min_kg[0]  # the stiffened band
     worn = (states[:, 0] == WORN).astype(int)
     assert (np.convolve(worn, np.ones(3, int), "valid") >= 3).any() and states[-1, 0] == WORN
     assert not (states[:, 1] == WORN).any()
     assert not ((states == OK) & (loads < np.array(CAL.ms_min_kg))).any()
     closed = dataclasses.replace(CAL, ms_stiff_min_kg=CAL.ms_min_kg)
-    states_closed, _ = _estimate_with_load(body, wheel, closed)
+    states_closed, _, _ = _estimate_all(body, wheel, closed)
     assert not (states_closed[:, 0] == WORN).any()
 
 
@@ -276,8 +270,8 @@ def _campaign() -> tuple[tuple[tuple[str, float, float, float, int, float], ...]
 @pytest.mark.slow
 def test_campaign_grid_no_false_worn_and_achieved_bounds() -> None:
     """16 random runs of 200 s (classes B-D, front 500-640 kg, friction 0-150 N): no false
-    WORN; achieved on the current plant (docs/estimator.md): |h error| p95 0.067 (max
-    0.097) where OK/WORN, 16 of 37 worn corners confirmed (3 consecutive WORN windows; 24
+    WORN; achieved on the current plant (docs/estimator.md): |h error| p95 0.069 (max
+    0.105) where OK/WORN, 17 of 37 worn corners confirmed (3 consecutive WORN windows; 24
     with the 560 / 490 kg WORN reference of before, which the second simulator showed to
     raise false alarms on heavy corners near their stop)."""
     false_worn, errors, n_confirmed, n_worn = _campaign()
@@ -287,7 +281,7 @@ def test_campaign_grid_no_false_worn_and_achieved_bounds() -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="known gap: issue target p95 <= 0.05 not met (0.067; "
+@pytest.mark.xfail(strict=True, reason="known gap: issue target p95 <= 0.05 not met (0.069; "
                    "friction 100-150 N and class D fronts, docs/estimator.md Status)")
 def test_campaign_grid_issue_error_target() -> None:
     _, errors, _, _ = _campaign()
@@ -295,7 +289,7 @@ def test_campaign_grid_issue_error_target() -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="known gap: 16/37 worn corners confirmed, target 95 %; "
+@pytest.mark.xfail(strict=True, reason="known gap: 17/37 worn corners confirmed, target 95 %; "
                    "heavy fronts and friction stiffen the spring term (NO_VERDICT_LOAD)")
 def test_campaign_grid_issue_coverage_target() -> None:
     _, _, n_confirmed, n_worn = _campaign()
