@@ -7,9 +7,9 @@ variant and prints the report's targets for each:
 
 - `calibrated`: the ECU as shipped (the figures of docs/results.md).
 - `true-load`: each run's calibration gets the run's true sprung loads as its load floor and
-  WORN reference (`ms_floor_kg`, `ms_worn_ref_kg`), so the stiffened-spring rescaling uses
-  the true load instead of the worst plausible one: what a ride-height input (for example a
-  headlamp-levelling sensor) could be worth. An oracle for this script only; the ECU never
+  WORN references (`ms_floor_kg`, `ms_worn_ref_kg`, `ms_worn_ref_stiff_kg`), so the
+  stiffened-spring rescaling uses the true load instead of the worst plausible one: what a
+  ride-height input (for example a headlamp-levelling sensor) could be worth. An oracle for this script only; the ECU never
   sees the plant.
 - `true-load-any`: the same, and the plausible load range opened (no NO_VERDICT_LOAD).
 - `no-extra-noise`: the runs without the campaign's extra accelerometer noise (the MEMS
@@ -43,9 +43,11 @@ def _one(args: tuple[RunSpec, str, str, Any]) -> dict[str, Any]:
         lf = int(round(spec.load_front_kg or cal.ms_design_kg[0]))
         lr = int(round(spec.load_rear_kg or cal.ms_design_kg[2]))
         change: dict[str, Any] = {"ms_floor_kg": (lf, lf, lr, lr),
-                                  "ms_worn_ref_kg": (lf, lf, lr, lr)}
+                                  "ms_worn_ref_kg": (lf, lf, lr, lr),
+                                  "ms_worn_ref_stiff_kg": (lf, lf, lr, lr)}
         if variant == "true-load-any":
-            change.update(ms_min_kg=(1, 1, 1, 1), ms_max_kg=(30000,) * 4)
+            change.update(ms_min_kg=(1, 1, 1, 1), ms_stiff_min_kg=(1, 1, 1, 1),
+                          ms_max_kg=(30000,) * 4)
         cal = dataclasses.replace(cal, **change)
     return run_one(spec, suite, calibration=cal)
 
