@@ -9,8 +9,8 @@ variant and prints the report's targets for each:
 - `true-load`: each run's calibration gets the run's true sprung loads as its load floor and
   WORN references (`ms_floor_kg`, `ms_worn_ref_kg`, `ms_worn_ref_stiff_kg`), so the
   stiffened-spring rescaling uses the true load instead of the worst plausible one: what a
-  ride-height input (for example a headlamp-levelling sensor) could be worth. An oracle for this script only; the ECU never
-  sees the plant.
+  ride-height input (for example a headlamp-levelling sensor) could be worth. An oracle
+  for this script only; the ECU never sees the plant.
 - `true-load-any`: the same, and the plausible load range opened (no NO_VERDICT_LOAD).
 - `no-extra-noise`: the runs without the campaign's extra accelerometer noise (the MEMS
   model's own noise stays): what removing the noise bias of the displacement regressor
