@@ -25,8 +25,7 @@ from scipy import signal
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from dbc import ACCEL_LSB_MPS2  # noqa: E402
-from ecu.calibration_design import VehicleData, linear_slope_ns_per_m  # noqa: E402
-from plant.damper import curve_arrays  # noqa: E402
+from ecu.calibration_design import VehicleData, linear_slope_ns_per_m, nominal_force_n  # noqa: E402
 from plant.params import FRONT_CORNER, REAR_CORNER, VehicleParams  # noqa: E402
 from plant.scenario import Scenario  # noqa: E402
 from plant.sim import run  # noqa: E402
@@ -36,28 +35,21 @@ FS_HZ = 200.0
 MU_KG = np.array([FRONT_CORNER.mus_kg] * 2 + [REAR_CORNER.mus_kg] * 2)
 KS_N_PER_M = np.array([FRONT_CORNER.ks_n_per_m] * 2 + [REAR_CORNER.ks_n_per_m] * 2)
 WHEELBASE_M = VehicleParams().wheelbase_m
-_VEL, _FORCE = curve_arrays("nominal", 1.0)
+_VD = VehicleData()  # the ECU's nominal part data (damper table, bush)
 HP_HZ = 0.05
 # first-order sections (bilinear): HP1 = s / (s + w), LI = 1 / (s + w) (a leaky integrator)
 _HP1 = signal.bilinear([1.0, 0.0], [1.0, 2 * np.pi * HP_HZ], FS_HZ)
 _LI = signal.bilinear([0.0, 1.0], [1.0, 2 * np.pi * HP_HZ], FS_HZ)
-C0_NS_PER_M = float(np.interp(0.05, _VEL, _FORCE) / 0.05)  # rebound slope of the first point
-
-
-def _nominal_force_n(v_comp_mps: np.ndarray) -> np.ndarray:
-    """Nominal damper force on the wheel for compression velocity v > 0 (plant tables are
-    indexed by extension velocity)."""
-    return -np.interp(-v_comp_mps, _VEL, _FORCE)
+C0_NS_PER_M = _VD.rebound_n[0] / _VD.velocity_mps[0]  # rebound slope of the first point
 
 
 def _bush_lead_lag() -> tuple[np.ndarray, np.ndarray]:
     """The ECU's nominal top-mount bush in series with the damper, (1 + tau_b s) / (1 + tau s)
     (ecu/calibration_design.py, bush_q30), in float."""
-    vd = VehicleData()
-    k = vd.topmount_k_n_per_m
+    k = _VD.topmount_k_n_per_m
     assert k is not None
-    tau_b = vd.topmount_c_ns_per_m / k
-    tau = (linear_slope_ns_per_m(vd) + vd.topmount_c_ns_per_m) / k
+    tau_b = _VD.topmount_c_ns_per_m / k
+    tau = (linear_slope_ns_per_m(_VD) + _VD.topmount_c_ns_per_m) / k
     return signal.bilinear([tau_b, 1.0], [tau, 1.0], fs=FS_HZ)
 
 
@@ -97,7 +89,7 @@ def estimate(body_counts: np.ndarray, wheel_counts: np.ndarray, speed_kph: np.nd
     v = np.stack([_chain(a_rel[:, c], 3, 1) for c in range(4)], 1)
     x = np.stack([_chain(a_rel[:, c], 2, 2) for c in range(4)], 1)
     zu = np.stack([_chain(w[:, c], 2, 2) for c in range(4)], 1)
-    rem = _nominal_force_n(v) - C0_NS_PER_M * v
+    rem = nominal_force_n(v, _VD) - C0_NS_PER_M * v
     damper = C0_NS_PER_M * v + np.stack([_chain(rem[:, c], 4, 0) for c in range(4)], 1)
     fric = np.stack([_chain(np.tanh(v[:, c] / 0.005), 4, 0) for c in range(4)], 1)
     if bush:
