@@ -559,6 +559,8 @@ def _kernel(k, phase, t_end, body_in, wheel_in, ok_in,
     half = 1 << (kb - 1)
     nrem = ci[28]
     flatc = ci[30]
+    rough_worn_frac = ci[31]
+    worn_rough = ci[32]
     phi = np.empty(10, np.int64)
     # cnt2 rows: n_acc, holdoff, valid_ticks; cnt4 rows: rough_hold, stop_ticks, stop_frac,
     # health, h_ema, hw_ema, spread, n_est, ms_est, ms_gate, conf, vrel_rms, verdict, state,
@@ -810,11 +812,18 @@ def _kernel(k, phase, t_end, body_in, wheel_in, ok_in,
                     return k, ax
         # ---- DamperEstimator._update_states
         for c in range(4):
+            rough = cnt4[0, c] != 0 or cnt4[2, c] > rough_stop_frac
+            load_out = cnt4[7, c] != 0 and (cnt4[8, c] < cal_rem[10, c]
+                                            or cnt4[8, c] > cal_rem[6, c])
             if ticks < warmup:
                 s = 0
-            elif cnt4[0, c] or cnt4[2, c] > rough_stop_frac:
+            elif rough:  # WORN against worn_rough below rough_worn_frac (no clip), else none
                 s = 5
-            elif cnt4[7, c] and (cnt4[8, c] < cal_rem[10, c] or cnt4[8, c] > cal_rem[6, c]):
+                if (cnt4[0, c] == 0 and cnt4[2, c] <= rough_worn_frac and not load_out
+                        and cnt4[11, c] >= vrel_min and cnt4[10, c] >= conf_min
+                        and cnt4[4, c] < worn_rough and cnt4[5, c] < worn_rough):
+                    s = 3
+            elif load_out:
                 s = 7
             elif cnt4[11, c] < vrel_min:
                 s = 4
@@ -941,7 +950,8 @@ class BatchEcu:
             cal.vrel_out_gain_q16, cal.worn_q15, cal.ok_q15, cal.conf_min_halfpct,
             cal.rough_ticks_hold, cal.rough_stop_frac_q15,
             1 if core.dtc.config.damper_requires_sensor_tests_complete else 0, nrem,
-            1 if python_solve else 0, cal.flat_clip_min_raw],
+            1 if python_solve else 0, cal.flat_clip_min_raw, cal.rough_worn_stop_frac_q15,
+            cal.worn_rough_q15],
             dtype=np.int64)
         rem = np.zeros((11, max(nrem, 4)), dtype=np.int64)
         rem[0, :nrem] = cal.rem_v_q8v

@@ -72,6 +72,14 @@ class VehicleData:
     stop_holdoff_ticks: int = 30  # 150 ms: the 20 Hz low-pass tail of a stop contact
     load_gate_min_est: int = 20
     rough_stop_frac: float = 0.05  # near-stop time fraction giving ROAD_TOO_ROUGH
+    # Above it and up to rough_worn_stop_frac, a corner is judged only for WORN, against
+    # worn_rough (never OK): frequent stop contacts bias h low, so only a clearly worn
+    # damper is called worn there. Equal fractions: no such band.
+    # 0.20 / 0.75: cached full suite 73 -> 79 of 127 detected, second simulator regular
+    # 60 -> 66 of 96, 0 false everywhere; its h = 0.9 corners read down to 0.79 in the
+    # band, and 0.80 there gave 2 false of 1024 (docs/estimator.md, Verdicts).
+    rough_worn_stop_frac: float = 0.20
+    worn_rough: float = 0.75
     # EMA of the 1 s health estimates over 16 solves (was 8): |err| p95 0.052 -> 0.049 on
     # the 24-run grid, same confirmations, no false WORN (docs/estimator.md)
     h_ema_shift: int = 4
@@ -186,6 +194,8 @@ def design(vd: VehicleData | None = None) -> Calibration:
         conf_ticks_full=60 * FS_HZ,
         rough_ticks_hold=10 * FS_HZ,
         rough_stop_frac_q15=int(round(vd.rough_stop_frac * 32768)),
+        rough_worn_stop_frac_q15=int(round(vd.rough_worn_stop_frac * 32768)),
+        worn_rough_q15=int(round(vd.worn_rough * 32768)),
         bush_b0_q30=bush[0],
         bush_b1_q30=bush[1],
         bush_na1_q30=bush[2],

@@ -284,12 +284,20 @@ class FloatEstimator:
         cal = self.cal
         out = []
         worn, okv = cal.worn_q15 / 32768.0, cal.ok_q15 / 32768.0
+        worn_rough = cal.worn_rough_q15 / 32768.0
         for c in range(4):
+            rough = bool(rough_hold[c]) or stop_frac[c] > cal.rough_stop_frac_q15 / 32768.0
+            load_out = n_est[c] and not cal.ms_stiff_min_kg[c] <= ms_est[c] <= cal.ms_max_kg[c]
             if tick < cal.warmup_ticks:
                 s = INIT
-            elif rough_hold[c] or stop_frac[c] > cal.rough_stop_frac_q15 / 32768.0:
-                s = ROAD_TOO_ROUGH
-            elif n_est[c] and not cal.ms_stiff_min_kg[c] <= ms_est[c] <= cal.ms_max_kg[c]:
+            elif rough:  # WORN against worn_rough below rough_worn_stop_frac, else none
+                judged = (not rough_hold[c] and not load_out
+                          and stop_frac[c] <= cal.rough_worn_stop_frac_q15 / 32768.0
+                          and vrms[c] >= cal.vrel_min_q8v
+                          and conf[c] * 200.0 >= cal.conf_min_halfpct)
+                s = WORN if judged and h_ema[c] < worn_rough and hw_ema[c] < worn_rough else (
+                    ROAD_TOO_ROUGH)
+            elif load_out:
                 s = NO_VERDICT_LOAD
             elif vrms[c] < cal.vrel_min_q8v:
                 s = NOT_ENOUGH_EXCITATION

@@ -12,7 +12,7 @@ import pytest
 from ecu.batch import BatchEcu, BatchOutput, run_batch
 from ecu.calibration_io import load_calibration
 from ecu.core.dtc import CDTC
-from ecu.core.estimator import NO_VERDICT_LOAD, ROAD_TOO_ROUGH, SENSOR_FAULT, WORN
+from ecu.core.estimator import NO_VERDICT_LOAD, OK, ROAD_TOO_ROUGH, SENSOR_FAULT, WORN
 from ecu.core.pipeline import CoreInput, EcuCore
 from plant.scenario import Scenario
 from plant.sim import run
@@ -71,6 +71,9 @@ DRIVES = {
     "stiffened-worn-C": Scenario(road_class="C", speed_kph=60.0, duration_s=150.0,
                                  sensor="mems", health=(0.5, 0.9, 1.0, 0.7),
                                  load_kg=(650.0, 650.0, 480.0, 480.0), seed=5),
+    # near the stops 5-20 % of the time: WORN against worn_rough_q15, or ROAD_TOO_ROUGH
+    "rough-band-D": Scenario(road_class="D", speed_kph=100.0, duration_s=150.0, sensor="mems",
+                             health=(0.5, 0.95, 0.6, 1.0), seed=2),
 }
 
 
@@ -103,6 +106,9 @@ def test_batch_equals_streaming_on_simulated_drives(
         assert (ref["state"] == WORN).any()
     if name == "stiffened-worn-C":  # the worn front is judged in the stiffened band
         assert (ref["state"][:, 0] == WORN).any() and (ref["state"][:, 1] == NO_VERDICT_LOAD).any()
+    if name == "rough-band-D":  # worn corners judged in the rough band, healthy never
+        assert (ref["state"][:, 2] == WORN).any() and not (ref["state"][:, 1::2] == WORN).any()
+        assert (ref["state"][60 * 200:] != OK).all()
     if name == "heavy-front-C":
         assert (ref["state"][:, :2] == NO_VERDICT_LOAD).any() or (
             ref["state"][:, :2] == ROAD_TOO_ROUGH).any()

@@ -207,6 +207,43 @@ def test_a_worn_front_stiffened_on_its_stop_is_judged_worn_never_ok() -> None:
     assert not (states_closed[:, 0] == WORN).any()
 
 
+def _states_and_stop_fraction(body: np.ndarray, wheel: np.ndarray, cal: Calibration = CAL
+                              ) -> tuple[np.ndarray, np.ndarray]:
+    """States and the near-stop time fraction (Q15) after every 1 s window."""
+    est = DamperEstimator(cal)
+    ok = (True,) * 4
+    states, stop_frac = [], []
+    for n, (b, w) in enumerate(zip(body.tolist(), wheel.tolist(), strict=True)):
+        est.step(tuple(b), tuple(w), ok)
+        if (n + 1) % FS == 0:
+            states.append(list(est.state))
+            stop_frac.append(list(est.stop_frac_q15))
+    return np.array(states), np.array(stop_frac)
+
+
+def test_worn_dampers_on_a_road_that_often_reaches_the_stops_are_judged_worn_only() -> None:
+    """Class D at 100 km/h: every corner is mostly near its stop 5-20 % of the time (above
+    5 % the spring-damper model is not trusted). Up to 20 % (no clip) a corner
+    is still judged, for WORN only and against the stricter worn_rough_q15 (0.75): the
+    h = 0.5 and 0.6 corners are WORN for a while, the healthy ones never, and no corner in
+    that band is OK. With the band closed (as before), nothing is judged there."""
+    truth = (0.5, 0.95, 0.6, 1.0)
+    body, wheel = _sim("D", 100.0, 150.0, truth, seed=2)
+    states, stop_frac = _states_and_stop_fraction(body, wheel)
+    band = (stop_frac > CAL.rough_stop_frac_q15) & (stop_frac <= CAL.rough_worn_stop_frac_q15)
+    band[: CAL.warmup_ticks // FS] = False  # INIT
+    assert (band[60:].mean(axis=0) > 0.8).all()  # most of the drive after the first minute
+    for c in (0, 2):
+        assert ((states[:, c] == WORN) & band[:, c]).sum() >= 10, f"corner {c}"
+    for c in (1, 3):
+        assert not (states[:, c] == WORN).any(), f"false WORN at corner {c}"
+    assert not ((states == OK) & band).any()
+    assert set(np.unique(states[band])) <= {WORN, ROAD_TOO_ROUGH}
+    closed = dataclasses.replace(CAL, rough_worn_stop_frac_q15=CAL.rough_stop_frac_q15)
+    states_closed, _ = _states_and_stop_fraction(body, wheel, closed)
+    assert not (states_closed == WORN).any()
+
+
 def test_heavy_front_on_its_bumpstop_gets_no_verdict_never_a_false_one() -> None:
     truth = (1.0, 0.9, 0.7, 1.0)
     states, _ = _estimate(*_sim("C", 60.0, 150.0, truth, load=(700.0, 700.0, 480.0, 480.0)))

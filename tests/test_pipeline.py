@@ -82,3 +82,18 @@ def test_bad_calibration_file_is_a_named_error(tmp_path: Path) -> None:
     bad.write_text("{not json")
     with pytest.raises(CalibrationError, match="bad.json"):
         load_calibration(bad)
+
+
+@pytest.mark.parametrize(("field", "value", "match"), [
+    ("worn_rough_q15", 27000, "worn_rough_q15 <= worn_q15"),  # laxer than the plain threshold
+    ("rough_worn_stop_frac_q15", 1000, "rough_stop_frac_q15 <= rough_worn_stop_frac_q15"),
+])
+def test_an_impossible_rough_band_is_a_named_error(tmp_path: Path, field: str, value: int,
+                                                    match: str) -> None:
+    data = json.loads((Path(__file__).resolve().parents[1] / "ecu" / "calibration"
+                       / "default.json").read_text())
+    data[field] = value
+    bad = tmp_path / "band.json"
+    bad.write_text(json.dumps(data))
+    with pytest.raises(CalibrationError, match=match):
+        load_calibration(bad)

@@ -84,6 +84,10 @@ class Calibration:
     conf_ticks_full: int  # valid ticks for full data confidence
     rough_ticks_hold: int  # ROAD_TOO_ROUGH shown this long after a clip
     rough_stop_frac_q15: int  # ROAD_TOO_ROUGH above this near-stop fraction of the time
+    # rough_stop_frac_q15 < near-stop fraction <= rough_worn_stop_frac_q15: judged only for
+    # WORN, against the stricter worn_rough_q15 (never OK); equal fractions close the band
+    rough_worn_stop_frac_q15: int
+    worn_rough_q15: int
     # Top-mount bush: y = b0 x + b1 x[n-1] + na1 y[n-1] (Q30) on the damper and friction
     # regressors; identity (1 << 30, 0, 0) for a rigid mount.
     bush_b0_q30: int
@@ -120,6 +124,11 @@ class Calibration:
                 raise ValueError(f"calibration {name} needs 4 entries (FL FR RL RR)")
         if not 0 < self.ok_q15 < 65536 or not 0 < self.worn_q15 <= self.ok_q15:
             raise ValueError("calibration needs 0 < worn_q15 <= ok_q15")
+        if not 0 < self.worn_rough_q15 <= self.worn_q15:
+            raise ValueError("calibration needs 0 < worn_rough_q15 <= worn_q15")
+        if not 0 <= self.rough_stop_frac_q15 <= self.rough_worn_stop_frac_q15 <= 32768:
+            raise ValueError("calibration needs 0 <= rough_stop_frac_q15 <= "
+                             "rough_worn_stop_frac_q15 <= 32768")
         if self.solve_period_ticks < 2 or self.solve_period_ticks % 2:
             raise ValueError("calibration solve_period_ticks must be even and >= 2")
         for name in ("ms_floor_kg", "ms_worn_ref_kg", "ms_min_kg", "ms_max_kg",

@@ -416,14 +416,25 @@ class DamperEstimator:
     def _update_states(self) -> None:
         cal = self.cal
         for c in range(N_CORNERS):
+            sf = self.stop_frac_q15[c]
+            rough = self.rough_hold[c] or sf > cal.rough_stop_frac_q15
+            load_out = self.n_est[c] and (self.ms_est_kg[c] < cal.ms_stiff_min_kg[c]
+                                          or self.ms_est_kg[c] > cal.ms_max_kg[c])
             if self.ticks < cal.warmup_ticks:
                 s = INIT
-            elif self.rough_hold[c] or self.stop_frac_q15[c] > cal.rough_stop_frac_q15:
+            elif rough:
                 # clipped sensors, or the stop is reached so often that the spring-damper
-                # model does not hold: no verdict rather than a wrong one
-                s = ROAD_TOO_ROUGH
-            elif self.n_est[c] and (self.ms_est_kg[c] < cal.ms_stiff_min_kg[c]
-                                    or self.ms_est_kg[c] > cal.ms_max_kg[c]):
+                # model does not hold: no verdict rather than a wrong one. Below
+                # rough_worn_stop_frac_q15 (no clip), contacts bias h low but a clearly
+                # worn damper still reads below worn_rough_q15: WORN or no verdict (the
+                # verdict memory is left as it was).
+                w = cal.worn_rough_q15
+                s = WORN if (not self.rough_hold[c] and sf <= cal.rough_worn_stop_frac_q15
+                             and not load_out and self.vrel_rms_q8v[c] >= cal.vrel_min_q8v
+                             and self.conf_halfpct[c] >= cal.conf_min_halfpct
+                             and self.h_ema_q15[c] < w and self.hw_ema_q15[c] < w) else (
+                    ROAD_TOO_ROUGH)
+            elif load_out:
                 s = NO_VERDICT_LOAD
             elif self.vrel_rms_q8v[c] < cal.vrel_min_q8v:
                 s = NOT_ENOUGH_EXCITATION
