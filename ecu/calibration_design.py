@@ -62,7 +62,11 @@ class VehicleData:
     # 765 kg under the equal-factor model; the second simulator's 660-700 kg fronts on
     # their stops read h / ms about 2 % below it, and 622 kg gave 6 false of 256 there,
     # 680 none. Full suite 61 -> 73 of 127 detected, 0 false (docs/estimator.md).
-    ms_stiff_min_kg: tuple[float, float, float, float] = (340.0, 340.0, 288.0, 288.0)
+    # The band reaches down to 150 kg (was 340): the plant's 630-700 kg fronts deep on
+    # their stops read 170-340 kg, and their healthy corners there read 0.97 or more
+    # rescaled (the second simulator's, 280-340 kg, 0.85 or more). Cached full suite
+    # 79 -> 85 of 127, 0 false; every second-simulator grid still 0 false.
+    ms_stiff_min_kg: tuple[float, float, float, float] = (150.0, 150.0, 127.0, 127.0)
     ms_worn_ref_stiff_kg: tuple[float, float, float, float] = (680.0, 680.0, 594.0, 594.0)
     friction_v0_mps: float = 0.005
     lp_hz: float = 8.0  # low enough that the top-mount series compliance stays small

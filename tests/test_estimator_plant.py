@@ -207,6 +207,26 @@ def test_a_worn_front_stiffened_on_its_stop_is_judged_worn_never_ok() -> None:
     assert not (states_closed[:, 0] == WORN).any()
 
 
+def test_a_worn_front_deep_on_its_stop_is_judged_worn_never_ok() -> None:
+    """690 kg fronts rest deep on their bumpstop: the load reads ~250 kg, below the 340 kg
+    where the stiffened band used to end. The band now reaches down to ms_stiff_min_kg
+    (150 kg), still judged only for WORN against the 680 kg reference: the h = 0.5 front
+    is WORN, the h = 0.9 front never (no verdict), and with the old 340 kg limit the worn
+    front got no verdict at all."""
+    truth = (0.5, 0.9, 1.0, 0.7)
+    body, wheel = _sim("B", 70.0, 200.0, truth, load=(690.0, 690.0, 480.0, 480.0),
+                       friction_n=60.0)
+    states, _, loads = _estimate_all(body, wheel)
+    assert (CAL.ms_stiff_min_kg[0] <= loads[-1, :2]).all() and (loads[-1, :2] < 340).all()
+    worn = (states[:, 0] == WORN).astype(int)
+    assert (np.convolve(worn, np.ones(3, int), "valid") >= 3).any() and states[-1, 0] == WORN
+    assert not (states[:, 1] == WORN).any() and states[-1, 1] == NO_VERDICT_LOAD
+    assert not ((states == OK) & (loads < np.array(CAL.ms_min_kg))).any()
+    old = dataclasses.replace(CAL, ms_stiff_min_kg=(340, 340, 288, 288))
+    states_old, _, _ = _estimate_all(body, wheel, old)
+    assert not (states_old[:, 0] == WORN).any()
+
+
 def _states_and_stop_fraction(body: np.ndarray, wheel: np.ndarray, cal: Calibration = CAL
                               ) -> tuple[np.ndarray, np.ndarray]:
     """States and the near-stop time fraction (Q15) after every 1 s window."""
