@@ -16,9 +16,9 @@ def stop_on_signals() -> Iterator[threading.Event]:
     The handler only writes a byte to a pipe; a relay thread sets the Event. Python runs
     signal handlers in the main thread between bytecodes, possibly while that thread holds
     the Event's own lock inside `stop.wait()`: a handler that called `stop.set()` there
-    deadlocked (seen once in ~15 runs of a `shockbench bus` stopped with SIGSTOP and then
-    sent SIGCONT and SIGTERM). Outside the main thread (signals cannot be caught there) the
-    Event is only set by hand.
+    deadlocked (a `shockbench bus` stopped with SIGSTOP, then sent SIGCONT and SIGTERM, hung
+    in 1 of 6 test runs and 1 of 24 scripted ones). Outside the main thread (signals cannot
+    be caught there) the Event is only set by hand.
     """
     stop = threading.Event()
     if threading.current_thread() is not threading.main_thread():
