@@ -34,12 +34,14 @@ def test_quick_suite_meets_regression_thresholds(tmp_path: Path) -> None:
     assert lamp["healthy_cars"] >= 1 and lamp["lamp_on"] == 0, lamp["runs"]
     det = rep["detection_target"]
     assert det["corners"] == 14
-    assert det["detected"] >= 2  # was 3
-    assert det["distance_p50_km"] <= 3.0  # was 1.1
+    # Measured at bb0306f: 6 detected (5 before the rough band and the deeper stiffened
+    # band), median 1.85 km, 32 corners with an estimate, p50 0.029, p95 0.099.
+    assert det["detected"] >= 5
+    assert det["distance_p50_km"] <= 3.0
     err = rep["error_all"]
-    assert err["with_estimate"] >= 24  # was 29
-    assert err["samples_p50"] <= 0.045  # was 0.028
-    assert err["samples_p95"] <= 0.13  # was 0.099
+    assert err["with_estimate"] >= 28
+    assert err["samples_p50"] <= 0.045
+    assert err["samples_p95"] <= 0.11
     # Shockbench beats every thesis indicator's best threshold on false alarms.
     ecu = rep["shockbench_side_by_side"]
     worst_thesis = min(v["false_alarm"] for v in rep["thesis_indicators"].values())
