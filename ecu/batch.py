@@ -449,12 +449,12 @@ def _isqrt(x):
 
 
 @njit(cache=True)
-def _solve_nb(ax, rr, ry, cnt2, cnt4, vms, sat, cs, flag):
+def _solve_nb(ax, rr, ry, cnt2, cnt4, vms, sat, cs, cal_rem, flag):
     """DamperEstimator._solve on copies; stores them only when no fallback was flagged.
     cs: forget_shift ridge period period_recip_q23 conf_data_q30 conf_spread_q30
     h_ema_shift conf_ticks_full, then per corner health_gain ms_gain ms_floor ms_worn_ref,
-    the bush coefficients (24-26), per corner ms_design (27-30), ms_min (31-34),
-    ms_worn_ref_stiff (35-38)."""
+    the bush coefficients (24-26), per corner ms_worn_ref_stiff (27-30); cal_rem: the
+    kernel's per-corner table (ms_min row 5, ms_design row 7)."""
     kf = cs[0]
     ridge = cs[1]
     period = cs[2]
@@ -481,7 +481,7 @@ def _solve_nb(ax, rr, ry, cnt2, cnt4, vms, sat, cs, flag):
         c4[11, c] = _isqrt(ms if ms > 0 else 0)
     if n_new == 0:
         for c in (cl, cr):
-            dm = c4[9, c] - cs[27 + c]
+            dm = c4[9, c] - cal_rem[7, c]
             if dm > 0:
                 c4[9, c] -= (dm + 7) >> 3
     elif cnt2[2, ax] >= period:
@@ -503,7 +503,7 @@ def _solve_nb(ax, rr, ry, cnt2, cnt4, vms, sat, cs, flag):
             ms_kg = (ms_q4 + 8) >> 4 if ms_q4 > 0 else 0
             ms_kg = ms_kg if ms_kg < 0x7FFF else 0x7FFF
             c4[8, c] = ms_kg
-            ref = cs[20 + c] if ms_kg >= cs[31 + c] else cs[35 + c]
+            ref = cs[20 + c] if ms_kg >= cal_rem[5, c] else cs[27 + c]
             hw = _raise_to_load(hq, ref, ms_kg, st, c)
             hq = _raise_to_load(hq, cs[16 + c], ms_kg, st, c)
             c4[3, c] = hq
@@ -807,7 +807,7 @@ def _kernel(k, phase, t_end, body_in, wheel_in, ok_in,
             if ticks % period == ax * (period >> 1):
                 if ci[29]:  # python_solve: every window end through the streaming code
                     return k, ax
-                _solve_nb(ax, rr, ry, cnt2, cnt4, vms, sat, cs, flag)
+                _solve_nb(ax, rr, ry, cnt2, cnt4, vms, sat, cs, cal_rem, flag)
                 if flag[0]:  # leaves int64 somewhere: the caller runs the Python solve
                     return k, ax
         # ---- DamperEstimator._update_states
@@ -929,7 +929,7 @@ class BatchEcu:
                             cal.h_ema_shift, cal.conf_ticks_full, *cal.health_gain_q16,
                             *cal.ms_gain_q16, *cal.ms_floor_kg, *cal.ms_worn_ref_kg,
                             cal.bush_b0_q30, cal.bush_b1_q30, cal.bush_na1_q30,
-                            *cal.ms_design_kg, *cal.ms_min_kg, *cal.ms_worn_ref_stiff_kg],
+                            *cal.ms_worn_ref_stiff_kg],
                            dtype=np.int64)
         self.flag = np.zeros(1, dtype=np.int64)
         self.python_solves = 0  # window ends that needed the streaming (Python) solve
