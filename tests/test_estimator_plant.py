@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 from functools import cache
+from typing import NamedTuple
 
 import numpy as np
 import pytest
@@ -35,25 +36,34 @@ def _sim(road: str, kph: float, dur_s: float, health: tuple[float, ...], seed: i
     return body, wheel
 
 
-def _estimate_all(body: np.ndarray, wheel: np.ndarray, cal: Calibration = CAL
-                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """States, smoothed health (fraction) and load estimates (kg) after every 1 s window."""
+class _Trace(NamedTuple):
+    """After every 1 s window: states, smoothed health (fraction), load estimates (kg) and
+    the near-stop time fraction (Q15)."""
+
+    states: np.ndarray
+    health: np.ndarray
+    loads: np.ndarray
+    stop_frac: np.ndarray
+
+
+def _estimate_all(body: np.ndarray, wheel: np.ndarray, cal: Calibration = CAL) -> _Trace:
     est = DamperEstimator(cal)
     ok = (True,) * 4
-    states, health, loads = [], [], []
+    rows: list[list[list[float]]] = [[], [], [], []]
     for n, (b, w) in enumerate(zip(body.tolist(), wheel.tolist(), strict=True)):
         est.step(tuple(b), tuple(w), ok)
         if (n + 1) % FS == 0:
-            states.append(list(est.state))
-            health.append([h / 32768 for h in est.h_ema_q15])
-            loads.append(list(est.ms_est_kg))
-    return np.array(states), np.array(health), np.array(loads)
+            rows[0].append(list(est.state))
+            rows[1].append([h / 32768 for h in est.h_ema_q15])
+            rows[2].append(list(est.ms_est_kg))
+            rows[3].append(list(est.stop_frac_q15))
+    return _Trace(*(np.array(r) for r in rows))
 
 
 def _estimate(body: np.ndarray, wheel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """States and smoothed health (fraction) after every 1 s window."""
-    states, health, _ = _estimate_all(body, wheel)
-    return states, health
+    t = _estimate_all(body, wheel)
+    return t.states, t.health
 
 
 def _check_verdicts(states: np.ndarray, health: np.ndarray, truth: tuple[float, ...],
@@ -196,14 +206,14 @@ def test_a_worn_front_stiffened_on_its_stop_is_judged_worn_never_ok() -> None:
     closed (ms_stiff_min_kg = ms_min_kg, as before) the worn front gets no verdict."""
     truth = (0.5, 0.9, 1.0, 0.7)
     body, wheel = _sim("C", 60.0, 200.0, truth, seed=5, load=(650.0, 650.0, 480.0, 480.0))
-    states, _, loads = _estimate_all(body, wheel)
+    states, _, loads, _ = _estimate_all(body, wheel)
     assert CAL.ms_stiff_min_kg[0] <= loads[-1, 0] < CAL.ms_min_kg[0]  # the stiffened band
     worn = (states[:, 0] == WORN).astype(int)
     assert (np.convolve(worn, np.ones(3, int), "valid") >= 3).any() and states[-1, 0] == WORN
     assert not (states[:, 1] == WORN).any()
     assert not ((states == OK) & (loads < np.array(CAL.ms_min_kg))).any()
     closed = dataclasses.replace(CAL, ms_stiff_min_kg=CAL.ms_min_kg)
-    states_closed, _, _ = _estimate_all(body, wheel, closed)
+    states_closed = _estimate_all(body, wheel, closed).states
     assert not (states_closed[:, 0] == WORN).any()
 
 
@@ -216,29 +226,15 @@ def test_a_worn_front_deep_on_its_stop_is_judged_worn_never_ok() -> None:
     truth = (0.5, 0.9, 1.0, 0.7)
     body, wheel = _sim("B", 70.0, 200.0, truth, load=(690.0, 690.0, 480.0, 480.0),
                        friction_n=60.0)
-    states, _, loads = _estimate_all(body, wheel)
+    states, _, loads, _ = _estimate_all(body, wheel)
     assert (CAL.ms_stiff_min_kg[0] <= loads[-1, :2]).all() and (loads[-1, :2] < 340).all()
     worn = (states[:, 0] == WORN).astype(int)
     assert (np.convolve(worn, np.ones(3, int), "valid") >= 3).any() and states[-1, 0] == WORN
     assert not (states[:, 1] == WORN).any() and states[-1, 1] == NO_VERDICT_LOAD
     assert not ((states == OK) & (loads < np.array(CAL.ms_min_kg))).any()
     old = dataclasses.replace(CAL, ms_stiff_min_kg=(340, 340, 288, 288))
-    states_old, _, _ = _estimate_all(body, wheel, old)
+    states_old = _estimate_all(body, wheel, old).states
     assert not (states_old[:, 0] == WORN).any()
-
-
-def _states_and_stop_fraction(body: np.ndarray, wheel: np.ndarray, cal: Calibration = CAL
-                              ) -> tuple[np.ndarray, np.ndarray]:
-    """States and the near-stop time fraction (Q15) after every 1 s window."""
-    est = DamperEstimator(cal)
-    ok = (True,) * 4
-    states, stop_frac = [], []
-    for n, (b, w) in enumerate(zip(body.tolist(), wheel.tolist(), strict=True)):
-        est.step(tuple(b), tuple(w), ok)
-        if (n + 1) % FS == 0:
-            states.append(list(est.state))
-            stop_frac.append(list(est.stop_frac_q15))
-    return np.array(states), np.array(stop_frac)
 
 
 def test_worn_dampers_on_a_road_that_often_reaches_the_stops_are_judged_worn_only() -> None:
@@ -249,7 +245,7 @@ def test_worn_dampers_on_a_road_that_often_reaches_the_stops_are_judged_worn_onl
     that band is OK. With the band closed (as before), nothing is judged there."""
     truth = (0.5, 0.95, 0.6, 1.0)
     body, wheel = _sim("D", 100.0, 150.0, truth, seed=2)
-    states, stop_frac = _states_and_stop_fraction(body, wheel)
+    states, _, _, stop_frac = _estimate_all(body, wheel)
     band = (stop_frac > CAL.rough_stop_frac_q15) & (stop_frac <= CAL.rough_worn_stop_frac_q15)
     band[: CAL.warmup_ticks // FS] = False  # INIT
     assert (band[60:].mean(axis=0) > 0.8).all()  # most of the drive after the first minute
@@ -260,7 +256,7 @@ def test_worn_dampers_on_a_road_that_often_reaches_the_stops_are_judged_worn_onl
     assert not ((states == OK) & band).any()
     assert set(np.unique(states[band])) <= {WORN, ROAD_TOO_ROUGH}
     closed = dataclasses.replace(CAL, rough_worn_stop_frac_q15=CAL.rough_stop_frac_q15)
-    states_closed, _ = _states_and_stop_fraction(body, wheel, closed)
+    states_closed = _estimate_all(body, wheel, closed).states
     assert not (states_closed == WORN).any()
 
 
