@@ -91,11 +91,13 @@ STATE_WORDS: dict[str, int] = {
     "vdc": 8, "vhp_prev": 4, "vhat_q8v": 4, "vms": 8, "bp_r": 4,
     "bp_f": 4, "bush_s32": 4, "bp_y": 4, "rr": 8, "ry": 8, "n_acc": 2, "holdoff": 2,
     "valid_ticks": 4,
-    "rough_hold": 2, "stop_ticks": 2, "stop_frac_q15": 2, "health_q15": 2, "h_ema_q15": 4,
-    "hw_ema_q15": 4, "spread_q15": 2, "n_est": 2, "ms_est_kg": 2, "ms_gate_kg": 2,
+    "rough_hold": 2, "stop_ticks": 2, "stop_frac_q15": 2, "health_q15": 2, "h_ema_q15": 2,
+    "hw_ema_q15": 2, "spread_q15": 2, "n_est": 2, "ms_est_kg": 2, "ms_gate_kg": 2,
+    "rh_acc_s32": 4, "rh_n_u16": 2,
     "conf_halfpct": 1, "vrel_rms_q8v": 4, "verdict": 1, "state": 1, "ticks": 4, "vshift": 1,
 }
-UNSIGNED = {"health_q15", "conf_halfpct", "verdict", "state", "ticks", "vshift", "n_acc",
+UNSIGNED = {"health_q15", "h_ema_q15", "hw_ema_q15", "rh_n_u16", "conf_halfpct", "verdict",
+            "state", "ticks", "vshift", "n_acc",
             "holdoff", "valid_ticks", "rough_hold", "stop_ticks", "n_est", "ms_est_kg",
             "ms_gate_kg", "vrel_rms_q8v"}
 BIQUADS = ("lp_x", "lp_r", "lp_f", "lp_y")

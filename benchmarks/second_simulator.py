@@ -2,6 +2,7 @@
 
     python benchmarks/second_simulator.py [--stress [--heavy]] [--seed-offset N] [--jobs 2]
                                           [--max-s 600] [--calibration JSON] [--out FILE.json]
+                                          [--ride-height]
 
 Every class A-D at 30, 60, 100 and 130 km/h, front loads 500, 566 and 640 kg (rears at the
 same fraction of their 480 kg design load), strut friction 0, 80 or 150 N (cycled), damper
@@ -10,11 +11,17 @@ each as long as 10 km or `--max-s`, whichever is shorter. The readings go throug
 resampling and quantisation as `shockbench import-csv` (500 Hz -> 200 Hz, 1/2048 g), then
 the batch ECU (bit-identical to the live one); the metrics are the evaluation campaign's
 (`tools.evaluation.metrics`). Prints the targets and one line per missed or wrong corner.
+
+`--ride-height`: the ECU also gets RIDE_HEIGHT values, made here from the second
+simulator's own suspension travel by a sensor model written for this script (not the
+plant's): a zero offset uniform in +-1 mm per corner, 0.1 mm rms white noise, 0.05 mm
+steps, 12-bit saturation, sampled every 4th tick and fresh on the next (as the live node).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import itertools
 import json
 import sys
@@ -60,7 +67,35 @@ def runs(max_s: float, stress: bool = False, seed_offset: int = 0,
     return out
 
 
-def one(run: dict[str, Any], calibration: Path | None = None) -> dict[str, Any]:
+RIDE_LSB_M = 0.00005
+
+
+def ride_raw(travel_m: dict[str, np.ndarray], n: int, seed: int) -> dict[str, np.ndarray]:
+    """RIDE_HEIGHT raw counts at 200 Hz (n ticks) from the travel (extension positive) at
+    the second simulator's 500 Hz: compression from the design position, with the sensor
+    errors of the module docstring."""
+    out = {}
+    for k, c in enumerate(CORNERS):
+        if c not in travel_m:
+            continue
+        rng = np.random.default_rng([seed, 0x5248, k])
+        t500 = np.arange(travel_m[c].size) / second_sim.OUT_RATE_HZ
+        comp = -np.interp(np.arange(n) / 200.0, t500, travel_m[c])
+        comp += rng.uniform(-0.001, 0.001) + 0.0001 * rng.standard_normal(n)
+        out[c] = np.clip(np.round(comp / RIDE_LSB_M), -2048, 2047).astype(np.int16)
+    return out
+
+
+@dataclasses.dataclass
+class _WithRide:
+    body_raw: dict[str, np.ndarray]
+    wheel_raw: dict[str, np.ndarray]
+    speed_kph: np.ndarray
+    ride_raw: dict[str, np.ndarray]
+
+
+def one(run: dict[str, Any], calibration: Path | None = None,
+        ride_height: bool = False) -> dict[str, Any]:
     drive = second_sim.Drive(road_class=run["road_class"], speed_kph=run["speed_kph"],
                              duration_s=run["duration_s"], seed=run["seed"])
     rear_load = run["load_front_kg"] * second_sim.REAR_MS_DESIGN_KG / second_sim.MS_DESIGN_KG
@@ -74,7 +109,11 @@ def one(run: dict[str, Any], calibration: Path | None = None) -> dict[str, Any]:
     sig = second_sim.simulate_drive(drive, corners)
     samples = csv_import.to_bus_samples(second_sim.measured(sig))
     core = default_core(load_calibration(calibration)) if calibration is not None else None
-    trace = run_ecu(samples, core, batch=True)
+    ecu_in: Any = samples
+    if ride_height:
+        ecu_in = _WithRide(samples.body_raw, samples.wheel_raw, samples.speed_kph,
+                           ride_raw(sig.travel_m, len(samples.speed_kph), run["seed"]))
+    trace = run_ecu(ecu_in, core, batch=True)
     m = metrics.run_metrics(trace, samples.speed_kph, [run["health"][c] for c in CORNERS])
     for c, row in zip(CORNERS, m["corners"], strict=True):  # static clearance to the stop
         static_m = float(np.median(sig.travel_m[c]))
@@ -121,13 +160,16 @@ def main() -> int:
                         help="added to every run's seed: another draw of the same grid")
     parser.add_argument("--heavy", action="store_true",
                         help="with --stress: fronts 660-700 kg, on their bumpstops")
+    parser.add_argument("--ride-height", action="store_true",
+                        help="the ECU also gets ride heights (see the module docstring)")
     args = parser.parse_args()
     if args.heavy and not args.stress:
         parser.error("--heavy needs --stress")
     t0 = time.perf_counter()
     with ProcessPoolExecutor(args.jobs) as pool:
         grid = runs(args.max_s, args.stress, args.seed_offset, args.heavy)
-        results = list(pool.map(one, grid, [args.calibration] * len(grid)))
+        results = list(pool.map(one, grid, [args.calibration] * len(grid),
+                                [args.ride_height] * len(grid)))
     s = summary(results)
     print(f"{len(results)} runs, {s['corners']} corners, {time.perf_counter() - t0:.0f} s")
     fa, det = s["false_alarms"], s["detection"]

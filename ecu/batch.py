@@ -449,12 +449,56 @@ def _isqrt(x):
 
 
 @njit(cache=True)
+def _ride_nb(c4, c, r, k):
+    """DamperEstimator._ride on cnt4 rows 16 (rh_acc) and 17 (rh_n)."""
+    n = c4[17, c]
+    x = r << k
+    if n == 0:
+        acc = x
+    else:
+        s = 1
+        while s < k and (1 << s) <= n:
+            s += 1
+        acc = c4[16, c]
+        acc += (x - acc + (1 << (s - 1))) >> s
+    c4[16, c] = acc
+    if n < 0xFFFF:
+        c4[17, c] = n + 1
+
+
+@njit(cache=True)
+def _ride_load_nb(c4, c, cs, cal_rem):
+    """DamperEstimator.ride_load_kg (cs 31-35: rh_min_samples rh_ema_shift rh_floor rh_ref
+    rh_vs_est_min, 36: rh_lr_max; cal_rem rows 11-14: kg per raw, stop kg per raw, contact,
+    max)."""
+    p = c ^ 1
+    if c4[17, c] < cs[31] or c4[17, p] < cs[31]:
+        return 0
+    k = cs[32]
+    x = (c4[16, c] + (1 << (k - 1))) >> k
+    dx = x - ((c4[16, p] + (1 << (k - 1))) >> k)
+    if x >= cal_rem[14, c] or dx > cs[36] or -dx > cs[36]:
+        return 0
+    m = cal_rem[7, c] + ((x * cal_rem[11, c] + (1 << 15)) >> 16)
+    d = x - cal_rem[13, c]
+    if d > 0:
+        m += (d * cal_rem[12, c] + (1 << 15)) >> 16
+    if m < cal_rem[5, c] or m > 0x7FFF:
+        return 0
+    ms = c4[8, c]
+    if ms >= cal_rem[5, c] and (m << 15) < ms * cs[35]:
+        return 0
+    return m
+
+
+@njit(cache=True)
 def _solve_nb(ax, rr, ry, cnt2, cnt4, vms, sat, cs, cal_rem, flag):
     """DamperEstimator._solve on copies; stores them only when no fallback was flagged.
     cs: forget_shift ridge period period_recip_q23 conf_data_q30 conf_spread_q30
     h_ema_shift conf_ticks_full, then per corner health_gain ms_gain ms_floor ms_worn_ref,
-    the bush coefficients (24-26), per corner ms_worn_ref_stiff (27-30); cal_rem: the
-    kernel's per-corner table (ms_min row 5, ms_design row 7)."""
+    the bush coefficients (24-26), per corner ms_worn_ref_stiff (27-30), the ride-height
+    words (31-35, see _ride_load_nb); cal_rem: the kernel's per-corner table (ms_min row
+    5, ms_design row 7, ride height rows 11-14)."""
     kf = cs[0]
     ridge = cs[1]
     period = cs[2]
@@ -504,8 +548,13 @@ def _solve_nb(ax, rr, ry, cnt2, cnt4, vms, sat, cs, cal_rem, flag):
             ms_kg = ms_kg if ms_kg < 0x7FFF else 0x7FFF
             c4[8, c] = ms_kg
             ref = cs[20 + c] if ms_kg >= cal_rem[5, c] else cs[27 + c]
+            floor = cs[16 + c]
+            m_rh = _ride_load_nb(c4, c, cs, cal_rem)
+            if m_rh:
+                floor = (m_rh * cs[33] + (1 << 14)) >> 15
+                ref = (m_rh * cs[34] + (1 << 14)) >> 15
             hw = _raise_to_load(hq, ref, ms_kg, st, c)
-            hq = _raise_to_load(hq, cs[16 + c], ms_kg, st, c)
+            hq = _raise_to_load(hq, floor, ms_kg, st, c)
             c4[3, c] = hq
             if c4[7, c] == 0:
                 c4[9, c] = ms_kg
@@ -537,7 +586,7 @@ def _solve_nb(ax, rr, ry, cnt2, cnt4, vms, sat, cs, cal_rem, flag):
 
 
 @njit(cache=True)
-def _kernel(k, phase, t_end, body_in, wheel_in, ok_in,
+def _kernel(k, phase, t_end, body_in, wheel_in, ok_in, ride_in, fresh_in,
             ci, cal_rem, co, sc, ps, sens, xs, cs, flag,
             xc, lpx, xh, prv, vdc, vhp, vhat, vms, bpr, bpf, lpr, lpf, bush, bpy, lpy, rr, ry,
             cnt2, cnt4, sat, status, deb, failed, healing, aging, dcfg, chan, frm,
@@ -564,7 +613,7 @@ def _kernel(k, phase, t_end, body_in, wheel_in, ok_in,
     phi = np.empty(10, np.int64)
     # cnt2 rows: n_acc, holdoff, valid_ticks; cnt4 rows: rough_hold, stop_ticks, stop_frac,
     # health, h_ema, hw_ema, spread, n_est, ms_est, ms_gate, conf, vrel_rms, verdict, state,
-    # last_body, last_wheel; sc: ticks, vshift
+    # last_body, last_wheel, rh_acc, rh_n; sc: ticks, vshift
     # xs: scratch per corner rows: body, wheel, gate, stop, xr, dr, fr, ar
     while k < t_end:
         if phase == 0:
@@ -719,6 +768,8 @@ def _kernel(k, phase, t_end, body_in, wheel_in, ok_in,
                 vhat[c] = v
                 ms = vms[c]
                 vms[c] = ms + ((v * v - ms) >> vrel_shift)
+                if fresh_in[k, c] and cnt4[11, c] >= vrel_min:
+                    _ride_nb(cnt4, c, ride_in[k, c], cs[32])
                 stat = 0
                 if cnt4[7, c] >= load_gate_min:
                     dm = cnt4[9, c] - cal_rem[7, c]
@@ -894,7 +945,8 @@ def _kernel(k, phase, t_end, body_in, wheel_in, ok_in,
 # --------------------------------------------------------------------------- driver
 _EST_SYNC4 = ((1, "stop_ticks"), (2, "stop_frac_q15"), (3, "health_q15"), (4, "h_ema_q15"),
               (5, "hw_ema_q15"), (6, "spread_q15"), (7, "n_est"), (8, "ms_est_kg"),
-              (9, "ms_gate_kg"), (10, "conf_halfpct"), (11, "vrel_rms_q8v"))
+              (9, "ms_gate_kg"), (10, "conf_halfpct"), (11, "vrel_rms_q8v"),
+              (16, "rh_acc_s32"), (17, "rh_n_u16"))
 
 
 class BatchEcu:
@@ -929,7 +981,9 @@ class BatchEcu:
                             cal.h_ema_shift, cal.conf_ticks_full, *cal.health_gain_q16,
                             *cal.ms_gain_q16, *cal.ms_floor_kg, *cal.ms_worn_ref_kg,
                             cal.bush_b0_q30, cal.bush_b1_q30, cal.bush_na1_q30,
-                            *cal.ms_worn_ref_stiff_kg],
+                            *cal.ms_worn_ref_stiff_kg, cal.rh_min_samples,
+                            cal.rh_ema_shift, cal.rh_floor_q15, cal.rh_ref_q15,
+                            cal.rh_vs_est_min_q15, cal.rh_lr_max_raw],
                            dtype=np.int64)
         self.flag = np.zeros(1, dtype=np.int64)
         self.python_solves = 0  # window ends that needed the streaming (Python) solve
@@ -953,7 +1007,7 @@ class BatchEcu:
             1 if python_solve else 0, cal.flat_clip_min_raw, cal.rough_worn_stop_frac_q15,
             cal.worn_rough_q15],
             dtype=np.int64)
-        rem = np.zeros((11, max(nrem, 4)), dtype=np.int64)
+        rem = np.zeros((15, max(nrem, 4)), dtype=np.int64)
         rem[0, :nrem] = cal.rem_v_q8v
         rem[1, :nrem] = cal.rem_comp_q8v
         rem[2, :nrem] = cal.rem_reb_q8v
@@ -965,6 +1019,10 @@ class BatchEcu:
         rem[8, :4] = cal.travel_per_kg_q8x
         rem[9, :4] = cal.stop_gate_travel_q8x
         rem[10, :4] = cal.ms_stiff_min_kg
+        rem[11, :4] = cal.rh_kg_per_raw_q16
+        rem[12, :4] = cal.rh_stop_kg_per_raw_q16
+        rem[13, :4] = cal.rh_contact_raw
+        rem[14, :4] = cal.rh_max_raw
         self.rem = rem
         kinds = core.dtc.config.kinds
         dcfg = np.zeros((N_DTC, 10), dtype=np.int64)
@@ -998,7 +1056,7 @@ class BatchEcu:
         self.rr = z((2, N_TRI), i64)
         self.ry = z((2, N_REGRESSORS), i64)
         self.cnt2 = np.array([est.n_acc, est.holdoff, est.valid_ticks], dtype=i64)
-        self.cnt4 = z((16, 4), i64)
+        self.cnt4 = z((18, 4), i64)
         for row, name in _EST_SYNC4:
             self.cnt4[row] = getattr(est, name)
         self.cnt4[12] = est.verdict
@@ -1076,10 +1134,14 @@ class BatchEcu:
     # -- stepping ------------------------------------------------------------------------
     def run(self, body_q4_11: np.ndarray, wheel_q4_11: np.ndarray,
             sample_ok: np.ndarray | None = None,
-            cycle_start_after: tuple[int, ...] = ()) -> BatchOutput:
+            cycle_start_after: tuple[int, ...] = (),
+            ride_height_s12: np.ndarray | None = None,
+            ride_fresh: np.ndarray | None = None) -> BatchOutput:
         """Step T ticks: `body_q4_11`, `wheel_q4_11` (T, 4) int16 counts, `sample_ok` (T, 4)
         bool (default all True). `cycle_start_after`: ticks (block-relative) after whose
-        step an operation cycle starts (as `EcuCore.start_operation_cycle`)."""
+        step an operation cycle starts (as `EcuCore.start_operation_cycle`).
+        `ride_height_s12` (T, 4) RIDE_HEIGHT raw values, used where `ride_fresh` (T, 4)
+        bool is True (both None: no ride-height input)."""
         body = _counts(body_q4_11, "body_q4_11")
         wheel = _counts(wheel_q4_11, "wheel_q4_11")
         n = body.shape[0]
@@ -1092,6 +1154,19 @@ class BatchEcu:
             if ok.shape != (n, 4) or ok.dtype != np.bool_:
                 raise ValueError(f"sample_ok must be a ({n}, 4) bool array, got {ok.shape} "
                                  f"{ok.dtype}")
+        if (ride_height_s12 is None) != (ride_fresh is None):
+            raise ValueError("ride_height_s12 and ride_fresh go together")
+        if ride_height_s12 is None or ride_fresh is None:
+            ride = np.zeros((n, 4), dtype=np.int64)
+            fresh = np.zeros((n, 4), dtype=np.bool_)
+        else:
+            ride = _counts(ride_height_s12, "ride_height_s12")
+            fresh = np.asarray(ride_fresh)
+            if ride.shape[0] != n or fresh.shape != (n, 4) or fresh.dtype != np.bool_:
+                raise ValueError(f"ride_height_s12 and ride_fresh must be ({n}, 4) (int, "
+                                 f"bool), got {ride.shape}, {fresh.shape} {fresh.dtype}")
+            if ride.size and (ride.min() < -2048 or ride.max() > 2047):
+                raise ValueError("ride_height_s12 must hold 12-bit signed values")
         z4 = [np.zeros((n, 4), dtype=np.int64) for _ in range(5)]
         out = BatchOutput(z4[0], z4[1], z4[2], z4[3], z4[4],
                           np.zeros((n, N_DTC), dtype=np.int64), np.zeros(n, dtype=np.bool_))
@@ -1099,7 +1174,7 @@ class BatchEcu:
         for stop in sorted({int(t) + 1 for t in cycle_start_after if 0 <= t < n}) + [n]:
             phase = 0
             while True:
-                k, ax = self._call(k, phase, stop, body, wheel, ok, out)
+                k, ax = self._call(k, phase, stop, body, wheel, ok, ride, fresh, out)
                 if ax < 0:
                     break
                 self._solve(ax)
@@ -1110,11 +1185,13 @@ class BatchEcu:
         return out
 
     def _call(self, k: int, phase: int, stop: int, body: np.ndarray, wheel: np.ndarray,
-              ok: np.ndarray, o: BatchOutput) -> tuple[int, int]:
+              ok: np.ndarray, ride: np.ndarray, fresh: np.ndarray,
+              o: BatchOutput) -> tuple[int, int]:
         if not self.ign:
             raise ValueError("batch ECU: ignition off is not supported")
-        return _kernel(k, phase, stop, body, wheel, ok, self.ci, self.rem, self.co, self.sc,
-                       self.ps, self.sens, self.xs, self.cs, self.flag, self.xc, self.lpx,
+        return _kernel(k, phase, stop, body, wheel, ok, ride, fresh, self.ci, self.rem,
+                       self.co, self.sc, self.ps, self.sens, self.xs, self.cs, self.flag,
+                       self.xc, self.lpx,
                        self.xh, self.prv, self.vdc, self.vhp, self.vhat, self.vms, self.bpr,
                        self.bpf, self.lpr, self.lpf, self.bush,
                        self.bpy, self.lpy, self.rr, self.ry, self.cnt2, self.cnt4, self.sat,

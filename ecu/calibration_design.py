@@ -68,6 +68,22 @@ class VehicleData:
     # 79 -> 85 of 127, 0 false; every second-simulator grid still 0 false.
     ms_stiff_min_kg: tuple[float, float, float, float] = (150.0, 150.0, 127.0, 127.0)
     ms_worn_ref_stiff_kg: tuple[float, float, float, float] = (680.0, 680.0, 594.0, 594.0)
+    # Nominal bumpstop (thesis 3.3: spring alone up to 27 mm of compression from the design
+    # ride height, then a linear soft stage to 70 mm; its rate is part data, 60 N/mm).
+    bumpstop_free_travel_m: float = 0.027
+    bumpstop_soft_end_m: float = 0.070
+    bumpstop_soft_n_per_m: float = 60_000.0
+    # Ride-height input (RIDE_HEIGHT, 0.05 mm): the load it gives replaces the fixed floor
+    # and WORN references, scaled by these factors; used from 30 s of values while the
+    # suspension moves (50 Hz) and not within 5 mm of the hard stage.
+    ride_height_lsb_m: float = 0.00005
+    rh_ema_shift: int = 10  # ~20 s at 50 Hz
+    rh_min_samples: int = 1500
+    rh_floor: float = 0.96
+    rh_ref: float = 0.96
+    rh_max_m: float = 0.065
+    rh_vs_est_min: float = 0.9375
+    rh_lr_max_m: float = 0.015  # left-right ride-height difference still plausible
     friction_v0_mps: float = 0.005
     lp_hz: float = 8.0  # low enough that the top-mount series compliance stays small
     bp_shift: int = 7  # HP1 corner ~ 0.25 Hz
@@ -200,6 +216,21 @@ def design(vd: VehicleData | None = None) -> Calibration:
         rough_stop_frac_q15=int(round(vd.rough_stop_frac * 32768)),
         rough_worn_stop_frac_q15=int(round(vd.rough_worn_stop_frac * 32768)),
         worn_rough_q15=int(round(vd.worn_rough * 32768)),
+        rh_ema_shift=vd.rh_ema_shift,
+        rh_min_samples=vd.rh_min_samples,
+        rh_kg_per_raw_q16=tuple(  # type: ignore[arg-type]
+            int(round(k * vd.ride_height_lsb_m / GRAVITY_MPS2 * 65536)) for k in ks),
+        rh_stop_kg_per_raw_q16=tuple(int(round(  # type: ignore[arg-type]
+            vd.bumpstop_soft_n_per_m * vd.ride_height_lsb_m / GRAVITY_MPS2 * 65536))
+            for _ in range(4)),
+        rh_contact_raw=tuple(int(round(  # type: ignore[arg-type]
+            vd.bumpstop_free_travel_m / vd.ride_height_lsb_m)) for _ in range(4)),
+        rh_max_raw=tuple(int(round(  # type: ignore[arg-type]
+            vd.rh_max_m / vd.ride_height_lsb_m)) for _ in range(4)),
+        rh_floor_q15=int(round(vd.rh_floor * 32768)),
+        rh_ref_q15=int(round(vd.rh_ref * 32768)),
+        rh_vs_est_min_q15=int(round(vd.rh_vs_est_min * 32768)),
+        rh_lr_max_raw=int(round(vd.rh_lr_max_m / vd.ride_height_lsb_m)),
         bush_b0_q30=bush[0],
         bush_b1_q30=bush[1],
         bush_na1_q30=bush[2],

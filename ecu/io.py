@@ -23,8 +23,9 @@ from dbc.e2e import E2EReceiver, E2ESender, E2EStatus
 
 __all__ = [
     "AccelSample", "E2ECounterError", "E2ECrcError", "FrameError", "FrameLengthError",
-    "UnknownFrameError", "Receivers", "Senders", "decode_accel", "decode_operation_cycle",
-    "decode_speed", "encode_damper_status", "encode_dtc_report",
+    "RideHeightFrame", "UnknownFrameError", "Receivers", "Senders", "decode_accel",
+    "decode_operation_cycle", "decode_ride_height", "decode_ride_height_frame", "decode_speed",
+    "encode_damper_status", "encode_dtc_report",
 ]
 
 ACCEL_IDS: dict[int, int] = {
@@ -32,7 +33,10 @@ ACCEL_IDS: dict[int, int] = {
 }
 SPEED_ID = codec.message("VEHICLE_SPEED").frame_id
 CYCLE_ID = codec.message("OPERATION_CYCLE").frame_id
-RX_IDS = frozenset((*ACCEL_IDS, SPEED_ID, CYCLE_ID))
+RIDE_ID = codec.message("RIDE_HEIGHT").frame_id
+RIDE_SIGNALS = tuple(f"RIDE_HEIGHT_{c}" for c in CORNERS)
+RIDE_RAW_LIMITS = (-2048, 2047)  # 12-bit signed: a value at a limit is a saturated sensor
+RX_IDS = frozenset((*ACCEL_IDS, RIDE_ID, SPEED_ID, CYCLE_ID))
 # Receive-side counter tolerance: up to 2 lost frames in a row still give OK (the lost
 # samples show up as missing SAMPLE_TICKs); more is WRONGSEQUENCE.
 MAX_DELTA_COUNTER = 3
@@ -46,6 +50,11 @@ class AccelSample(NamedTuple):
     sensor_status: int
 
 
+class RideHeightFrame(NamedTuple):
+    heights_s12: tuple[int, int, int, int]  # raw 0.05 mm, + = compressed, FL FR RL RR
+    sensor_status: int  # SENSOR_STATUS: 0 ok
+
+
 class OperationCycle(NamedTuple):
     ignition: bool
     cycle_number: int
@@ -55,7 +64,8 @@ class Receivers:
     """One E2E receiver state per received stream."""
 
     def __init__(self, max_delta_counter: int = MAX_DELTA_COUNTER) -> None:
-        names = [accel_message_name(c) for c in CORNERS] + ["VEHICLE_SPEED", "OPERATION_CYCLE"]
+        names = [accel_message_name(c) for c in CORNERS] + [
+            "RIDE_HEIGHT", "VEHICLE_SPEED", "OPERATION_CYCLE"]
         self.by_id = {
             codec.message(n).frame_id: E2EReceiver(n, max_delta_counter) for n in names
         }
@@ -100,6 +110,21 @@ def decode_speed(msg: can.Message, receivers: Receivers | None = None) -> int:
     """VEHICLE_SPEED raw value (Q9.7 km/h)."""
     _expect(msg, (SPEED_ID,), "VEHICLE_SPEED")
     return _checked(msg, receivers).signals["SPEED"]
+
+
+def decode_ride_height_frame(msg: can.Message, receivers: Receivers | None = None
+                             ) -> RideHeightFrame:
+    """RIDE_HEIGHT as raw s12 values (0.05 mm) and its SENSOR_STATUS."""
+    _expect(msg, (RIDE_ID,), "RIDE_HEIGHT")
+    s = _checked(msg, receivers).signals
+    a, b, c, d = (s[name] for name in RIDE_SIGNALS)
+    return RideHeightFrame((a, b, c, d), s["SENSOR_STATUS"])
+
+
+def decode_ride_height(msg: can.Message, receivers: Receivers | None = None
+                       ) -> tuple[int, int, int, int]:
+    """RIDE_HEIGHT raw s12 values (0.05 mm, + = compressed), FL FR RL RR."""
+    return decode_ride_height_frame(msg, receivers).heights_s12
 
 
 def decode_operation_cycle(msg: can.Message, receivers: Receivers | None = None) -> OperationCycle:

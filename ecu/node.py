@@ -6,10 +6,12 @@
   sample_ok False). Gaps up to `max_gap_ticks` are filled with all-missing ticks; a longer
   jump (the plant restarted) resynchronises.
 - `EcuNode` feeds each released tick to `EcuCore.step` (sample_ok False for missing and
-  E2E-bad corners), sends DAMPER_STATUS_<C> every 100 ms of sample time (tick % 20 == 0),
-  DTC_REPORT for each DTC whose status changed and for all DTCs every 1 s (tick % 200 == 0),
-  starts an operation cycle on an IGNITION 0 -> 1 edge (or a new CYCLE_NUMBER), and hands the
-  DTC snapshot to a store whenever it changes.
+  E2E-bad corners; the latest RIDE_HEIGHT values, with ride_fresh True for a corner on the
+  first step after a new E2E-valid frame whose SENSOR_STATUS is 0 and whose value for that
+  corner is not at a 12-bit limit), sends DAMPER_STATUS_<C> every 100 ms of sample time
+  (tick % 20 == 0), DTC_REPORT for each DTC whose status changed and for all DTCs every 1 s
+  (tick % 200 == 0), starts an operation cycle on an IGNITION 0 -> 1 edge (or a new
+  CYCLE_NUMBER), and hands the DTC snapshot to a store whenever it changes.
 
 Nothing here reads the plant: only frames and the calibration.
 """
@@ -40,6 +42,7 @@ def _ticks(message_name: str) -> int:
 STATUS_EVERY_TICKS = _ticks("DAMPER_STATUS_FL")  # 20
 DTC_EVERY_TICKS = _ticks("DTC_REPORT")  # 200
 SPEED_STALE_TICKS = 5 * 4  # VEHICLE_SPEED unknown after 5 missed 20 ms frames
+RIDE_STALE_TICKS = 200  # RIDE_HEIGHT values older than 1 s are passed as 0 (and never fresh)
 
 
 class AlignedTick(NamedTuple):
@@ -171,6 +174,10 @@ class EcuNode:
         self.senders = io.Senders()
         self.speed_q9_7 = -1
         self.speed_tick: int | None = None
+        self.ride_s12: tuple[int, int, int, int] = _NO_SAMPLES  # latest RIDE_HEIGHT values
+        self.ride_valid: tuple[bool, bool, bool, bool] = _NONE_OK  # ... usable per corner
+        self.ride_tick: int | None = None  # newest sample tick when it arrived
+        self.ride_new = False  # a RIDE_HEIGHT frame arrived since the last core step
         self.ignition: bool | None = None
         self.cycle_number: int | None = None
         self.operation_cycles = 0
@@ -193,6 +200,8 @@ class EcuNode:
                 for tick in self.aligner.add(s.corner, s.sample_tick_raw, s.body_q4_11,
                                              s.wheel_q4_11):
                     self._step(tick)
+            elif arb == io.RIDE_ID:
+                self._on_ride_height(io.decode_ride_height_frame(msg, self.receivers))
             elif arb == io.SPEED_ID:
                 self.speed_q9_7 = io.decode_speed(msg, self.receivers)
                 self.speed_tick = self.aligner.newest
@@ -209,6 +218,15 @@ class EcuNode:
         """No frame for a while: release what is pending."""
         for tick in self.aligner.flush():
             self._step(tick)
+
+    def _on_ride_height(self, frame: io.RideHeightFrame) -> None:
+        lo, hi = io.RIDE_RAW_LIMITS
+        ok = frame.sensor_status == 0
+        a, b, c, d = (ok and lo < v < hi for v in frame.heights_s12)
+        self.ride_s12 = frame.heights_s12
+        self.ride_valid = (a, b, c, d)
+        self.ride_tick = self.aligner.newest
+        self.ride_new = True
 
     def _on_cycle(self, cycle: io.OperationCycle) -> None:
         new_cycle = cycle.ignition and (
@@ -228,9 +246,15 @@ class EcuNode:
         speed = self.speed_q9_7
         if self.speed_tick is None or t.tick - self.speed_tick > SPEED_STALE_TICKS:
             speed = -1
+        ride, fresh = self.ride_s12, _NONE_OK
+        if self.ride_tick is None or t.tick - self.ride_tick > RIDE_STALE_TICKS:
+            ride = _NO_SAMPLES
+        elif self.ride_new:
+            fresh = self.ride_valid
+        self.ride_new = False  # fresh once: on the first step after the frame
         out = self.core.step(self.core_input(
             tick=t.tick, body_q4_11=t.body_q4_11, wheel_q4_11=t.wheel_q4_11,
-            sample_ok=t.sample_ok, speed_q9_7=speed))
+            sample_ok=t.sample_ok, speed_q9_7=speed, ride_height_s12=ride, ride_fresh=fresh))
         self.ticks += 1
         self.last_output = out
         dtc_status = tuple(out.dtc_status)

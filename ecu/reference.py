@@ -109,7 +109,8 @@ class FloatEstimator:
 
     # -------------------------------------------------------------- the run
     def run(self, body: np.ndarray, wheel: np.ndarray,
-            ok: np.ndarray | None = None) -> ReferenceResult:
+            ok: np.ndarray | None = None, ride_height_s12: np.ndarray | None = None,
+            ride_fresh: np.ndarray | None = None) -> ReferenceResult:
         cal = self.cal
         body = np.asarray(body, float)
         wheel = np.asarray(wheel, float)
@@ -160,10 +161,31 @@ class FloatEstimator:
             prev = np.vstack([np.zeros((1, 4)), sig[:-1]])
             clip |= ok & (sig == prev) & (np.abs(sig) >= cal.flat_clip_min_raw)
         hard_gate = clip | ~ok
-        return self._accumulate(n, phi, yv, x0, vhat, hard_gate, clip)
+        ride = np.zeros((n, 4)) if ride_height_s12 is None else np.asarray(ride_height_s12, float)
+        fresh = (np.zeros((n, 4), bool) if ride_fresh is None
+                 else np.asarray(ride_fresh, bool))
+        return self._accumulate(n, phi, yv, x0, vhat, hard_gate, clip, ride, fresh)
+
+    def _ride_load_kg(self, c: int, rh_mean: np.ndarray, rh_n: np.ndarray,
+                      ms_est: float) -> float:
+        """The ride-height load through the nominal static curve, 0.0 when not usable."""
+        cal = self.cal
+        p = c ^ 1
+        if (min(rh_n[c], rh_n[p]) < cal.rh_min_samples or rh_mean[c] >= cal.rh_max_raw[c]
+                or abs(rh_mean[c] - rh_mean[p]) > cal.rh_lr_max_raw):
+            return 0.0
+        x = float(rh_mean[c])
+        m = cal.ms_design_kg[c] + x * cal.rh_kg_per_raw_q16[c] / 65536.0
+        m += max(x - cal.rh_contact_raw[c], 0.0) * cal.rh_stop_kg_per_raw_q16[c] / 65536.0
+        if m < cal.ms_min_kg[c]:
+            return 0.0
+        if ms_est >= cal.ms_min_kg[c] and m < ms_est * cal.rh_vs_est_min_q15 / 32768.0:
+            return 0.0
+        return m
 
     def _accumulate(self, n: int, phi: np.ndarray, yv: np.ndarray, x0: np.ndarray,
-                    vhat: np.ndarray, hard_gate: np.ndarray, clip: np.ndarray) -> ReferenceResult:
+                    vhat: np.ndarray, hard_gate: np.ndarray, clip: np.ndarray,
+                    ride: np.ndarray, fresh: np.ndarray) -> ReferenceResult:
         cal = self.cal
         per = cal.solve_period_ticks
         lam = 1.0 - 2.0 ** -cal.forget_shift
@@ -192,10 +214,19 @@ class FloatEstimator:
         stop_frac = np.zeros(4)
         rough_hold = np.zeros(4, int)
         verdict = [LEARNING] * 4
+        rh_mean = np.zeros(4)
+        rh_n = np.zeros(4, int)
         out_t, out_h, out_m, out_c, out_s = [], [], [], [], []
         for i in range(n):
             tick = i + 1
             vms += (vhat[i] ** 2 - vms) * vms_e
+            for c in range(4):
+                if fresh[i, c] and vrms[c] >= cal.vrel_min_q8v:
+                    # EMA 2**-shift, fast start: weight 2**-s with 2**(s-1) <= n < 2**s
+                    s = min(int(rh_n[c]).bit_length(), cal.rh_ema_shift)
+                    rh_mean[c] = ride[i, c] if rh_n[c] == 0 else (
+                        rh_mean[c] + (ride[i, c] - rh_mean[c]) * 2.0 ** -s)
+                    rh_n[c] += 1
             for c in range(4):
                 if clip[i, c]:
                     rough_hold[c] = cal.rough_ticks_hold
@@ -246,12 +277,17 @@ class FloatEstimator:
                         hq = float(np.clip(th[2 + side] / th[side] * hgain[c], 0.0, 2.0))
                         ms_est[c] = mgain[c] / th[side]
                         hw = hq
-                        ref = (cal.ms_worn_ref_kg[c] if ms_est[c] >= cal.ms_min_kg[c]
-                               else cal.ms_worn_ref_stiff_kg[c])
+                        ref = float(cal.ms_worn_ref_kg[c] if ms_est[c] >= cal.ms_min_kg[c]
+                                    else cal.ms_worn_ref_stiff_kg[c])
+                        floor = float(cal.ms_floor_kg[c])
+                        m_rh = self._ride_load_kg(c, rh_mean, rh_n, float(ms_est[c]))
+                        if m_rh:
+                            floor = m_rh * cal.rh_floor_q15 / 32768.0
+                            ref = m_rh * cal.rh_ref_q15 / 32768.0
                         if 0.0 < ms_est[c] < ref:
                             hw = min(hq * ref / ms_est[c], 65535 / 32768.0)
-                        if 0.0 < ms_est[c] < cal.ms_floor_kg[c]:
-                            hq = min(hq * cal.ms_floor_kg[c] / ms_est[c], 65535 / 32768.0)
+                        if 0.0 < ms_est[c] < floor:
+                            hq = min(hq * floor / ms_est[c], 65535 / 32768.0)
                         ms_gate[c] = ms_est[c] if n_est[c] == 0 else (
                             ms_gate[c] + (ms_est[c] - ms_gate[c]) / 8.0)
                         if n_est[c] == 0:

@@ -4,8 +4,9 @@ Processes, not threads: the numba kernel releases the GIL, but road sampling, th
 and the sensor model (numpy / scipy) hold it, about a quarter of the work, so threads
 measured no faster than one core. Workers are forked where the platform allows (they
 inherit the loaded kernels: no JIT cache load per worker), otherwise started by
-forkserver / spawn. A result travels back as its int16 counts, truth arrays and
-parameters only (the m/s^2 views are recomputed here, bit for bit as `run` makes them).
+forkserver / spawn. A result travels back as its int16 counts (accelerometer and ride
+height), truth arrays and parameters only (the m/s^2 views are recomputed here, bit for
+bit as `run` makes them).
 `mode="threads"` keeps the former thread pool. Each worker tells glibc to keep freed
 blocks in its heap (mallopt): a fresh process otherwise maps and unmaps every large array
 anew, and the page faults cost 15 % of the batch's CPU time.
@@ -68,10 +69,11 @@ def _context() -> Any:
 
 def _run_packed(scenario: Scenario) -> tuple[Any, ...]:
     r = run(scenario)
-    return (r.time_s, r.speed_kph, r.corners, r.body_raw, r.wheel_raw, r.truth, r.params)
+    return (r.time_s, r.speed_kph, r.corners, r.body_raw, r.wheel_raw, r.truth, r.params,
+            r.ride_raw)
 
 
 def _unpack(packed: tuple[Any, ...]) -> SimResult:
-    time_s, speed_kph, corners, body_raw, wheel_raw, truth, params = packed
+    time_s, speed_kph, corners, body_raw, wheel_raw, truth, params, ride_raw = packed
     return SimResult(time_s=time_s, speed_kph=speed_kph, corners=corners, body_raw=body_raw,
-                     wheel_raw=wheel_raw, truth=truth, params=params)
+                     wheel_raw=wheel_raw, truth=truth, params=params, ride_raw=ride_raw)

@@ -4,8 +4,11 @@ Per 200 Hz sample tick k (absolute, `start_tick` + index in the result):
 ACCEL_FL, ACCEL_FR, ACCEL_RL, ACCEL_RR (SAMPLE_TICK = k mod 65536, counter k mod 16; a
 result of fewer corners, e.g. a quarter-car run, sends only its own);
 VEHICLE_SPEED when k % 4 == 0 (20 ms); OPERATION_CYCLE with IGNITION on when k % 20 == 0
-(100 ms). The ratios come from the DBC's cycle times. Counters derive from k, so chunks of
-one run (plant.sim.iter_chunks) continue each stream seamlessly.
+(100 ms); RIDE_HEIGHT when k % 4 == 0 (20 ms, counter (k // 4) mod 16) if the result has
+ride-height counts (`ride_raw`, one per tick; corners it lacks, e.g. in a quarter-car run,
+are sent as 0; no `ride_raw` or an empty one: no RIDE_HEIGHT frames). The ratios come from
+the DBC's cycle times. Counters derive from k, so chunks of one run (plant.sim.iter_chunks)
+continue each stream seamlessly.
 """
 
 from __future__ import annotations
@@ -22,11 +25,12 @@ from dbc import CORNERS, accel_message_name, codec
 
 SPEED_MESSAGE = "VEHICLE_SPEED"
 CYCLE_MESSAGE = "OPERATION_CYCLE"
+RIDE_MESSAGE = "RIDE_HEIGHT"
 TICK_MODULO = 65536
 
 
 class FrameSource(Protocol):
-    """What iter_frames needs of plant.sim.SimResult."""
+    """What iter_frames needs of plant.sim.SimResult (`ride_raw`, if present, too)."""
 
     time_s: Any
     speed_kph: Any
@@ -59,6 +63,11 @@ def iter_frames(
         raise ValueError(f"result has none of the corners {', '.join(CORNERS)}")
     speed_every = ticks_per_frame(SPEED_MESSAGE)
     cycle_every = ticks_per_frame(CYCLE_MESSAGE)
+    ride_every = ticks_per_frame(RIDE_MESSAGE)
+    ride_raw = getattr(result, "ride_raw", None) or {}
+    ride = [np.asarray(ride_raw[c.lower()]).tolist() if c.lower() in ride_raw else None
+            for c in CORNERS]
+    have_ride = any(r is not None for r in ride)
     time_s = np.asarray(result.time_s, dtype=float)
     speed_kph = np.asarray(result.speed_kph, dtype=float)
     corners = [(accel_message_name(c), c.lower()) for c in present]
@@ -81,6 +90,11 @@ def iter_frames(
         if tick % cycle_every == 0:
             signals = {"IGNITION": 1, "CYCLE_NUMBER": cycle_number % 256}
             yield codec.encode(CYCLE_MESSAGE, signals, (tick // cycle_every) % 16, timestamp=t)
+        if have_ride and tick % ride_every == 0:
+            signals = {"SENSOR_STATUS": 0}
+            for c, r in zip(CORNERS, ride, strict=True):
+                signals[f"RIDE_HEIGHT_{c}"] = 0 if r is None else int(r[i])
+            yield codec.encode(RIDE_MESSAGE, signals, (tick // ride_every) % 16, timestamp=t)
 
 
 def ignition_off_frame(next_tick: int, cycle_number: int = 1) -> can.Message:

@@ -5,6 +5,7 @@ while driving): what the evaluation campaign puts between the plant and the ECU.
 and adds to every sensor's int16 counts, in corner order body then wheel, a fixed offset
 drawn uniformly in +-`bias_counts` and white noise of std `noise_counts`, then clips at the
 full scale +-`range_g` * 2048 counts. The random stream is seeded by (seed, 0xE7A1).
+Ride-height counts (`ride_raw`) get the same skip, no extra error.
 """
 
 from __future__ import annotations
@@ -96,4 +97,6 @@ def apply_output_errors(result: Any, errors: OutputErrors) -> Any:
                      speed_kph=np.asarray(result.speed_kph)[k0:], corners=tuple(result.corners),
                      body_raw=body, wheel_raw=wheel,
                      truth={k: np.asarray(v)[k0:] for k, v in result.truth.items()},
-                     params=params)
+                     params=params,
+                     ride_raw={k: np.asarray(v)[k0:]
+                               for k, v in getattr(result, "ride_raw", {}).items()})

@@ -15,6 +15,7 @@ from plant.params import (
     TopMountParams,
     VehicleParams,
 )
+from plant.ride_height import RideHeightSpec
 from plant.road import ISO8608_GD_N0_M3, RoadTrack
 
 CORNERS: tuple[str, ...] = ("fl", "fr", "rl", "rr")
@@ -148,6 +149,11 @@ class Scenario:
     dt_s: float = 0.0005
     road_dx_m: float = 0.02
     initial_body_offset_m: float = 0.0  # lifts the body at t = 0 (drop tests)
+    # Ride-height (suspension travel) sensor per corner, RIDE_HEIGHT frames: False = none
+    # (SimResult.ride_raw is {}). ride_height_spec None = RideHeightSpec.nominal drawn per
+    # corner (offset in +-1 mm); a spec = that sensor on every corner (e.g. .ideal()).
+    ride_height_sensors: bool = True
+    ride_height_spec: RideHeightSpec | None = None
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -205,6 +211,13 @@ class Scenario:
             from plant.speed import parse_speed_profile
             parse_speed_profile(self.speed_profile)  # raises ValueError naming the text
         set_(self, "events", tuple(self.events))
+        if not isinstance(self.ride_height_sensors, bool):
+            raise ValueError(f"ride_height_sensors must be True or False, "
+                             f"got {self.ride_height_sensors!r}")
+        if self.ride_height_spec is not None and not isinstance(self.ride_height_spec,
+                                                                 RideHeightSpec):
+            raise ValueError(f"ride_height_spec must be a RideHeightSpec or None, "
+                             f"got {type(self.ride_height_spec).__name__}")
 
     @property
     def input_rate_hz(self) -> int:

@@ -1,4 +1,4 @@
-"""Runs a scenario: road and speed in, accelerometer counts and ground truth out.
+"""Runs a scenario: road and speed in, accelerometer and ride-height counts and ground truth out.
 
 No bus inside: `plant.frames` turns a SimResult into CAN frames.
 """
@@ -18,6 +18,8 @@ from plant import corner as cn
 from plant import damper, model_full, model_quarter, road, speed
 from plant.integrate import MODEL_FULL, MODEL_QUARTER, accelerations, new_solver_state, rk4_chunk
 from plant.params import GRAVITY_MPS2, FrictionParams, VehicleParams, to_jsonable
+from plant.ride_height import SEED_TAG as RIDE_SEED_TAG
+from plant.ride_height import RideHeightSensor, RideHeightSpec
 from plant.scenario import BUS_RATE_HZ, CORNERS, ROAD_FLAT, Scenario
 from plant.sensor import Accelerometer, AccelSpec
 
@@ -36,6 +38,9 @@ class SimResult:
     wheel_raw: dict[str, np.ndarray]
     truth: dict[str, np.ndarray]
     params: dict[str, Any]
+    # RIDE_HEIGHT raw per corner: int16 counts of 0.05 mm (+ = compressed from the design ride
+    # height), one per 200 Hz tick (the frames carry every 4th); {} = no ride-height sensor.
+    ride_raw: dict[str, np.ndarray] = field(default_factory=dict)
     body_mps2: dict[str, np.ndarray] = field(init=False)
     wheel_mps2: dict[str, np.ndarray] = field(init=False)
 
@@ -65,6 +70,7 @@ def concat(results: list[SimResult]) -> SimResult:
         wheel_raw=cat(lambda r: r.wheel_raw),
         truth=cat(lambda r: r.truth),
         params=first.params,
+        ride_raw=cat(lambda r: r.ride_raw),
     )
 
 
@@ -175,6 +181,18 @@ class Simulator:
                 self.sensor_specs[f"{where}_{c}"] = spec.to_params()
                 pair.append(Accelerometer(spec, BUS_RATE_HZ, np.random.default_rng(key + [1])))
             self.sensors[c] = (pair[0], pair[1])
+        # Ride-height sensors: streams of their own (seed, RIDE_SEED_TAG, corner, part), so
+        # having them or not leaves every accelerometer output bit-identical.
+        self.ride_sensors: dict[str, RideHeightSensor] = {}
+        self.ride_specs: dict[str, Any] = {}
+        if sc.ride_height_sensors:
+            for c in self.out_corners:
+                key = [sc.seed, RIDE_SEED_TAG, CORNERS.index(c)]
+                ride_spec = (sc.ride_height_spec if sc.ride_height_spec is not None
+                             else RideHeightSpec.nominal(np.random.default_rng(key + [0])))
+                self.ride_specs[c] = ride_spec.to_params()
+                self.ride_sensors[c] = RideHeightSensor(ride_spec, BUS_RATE_HZ,
+                                                        np.random.default_rng(key + [1]))
         self.step = 0  # integration steps done
 
     # --- set-up -------------------------------------------------------------------------
@@ -307,7 +325,7 @@ class Simulator:
         k0 = self.step // self.decim
         self.step += n
         time_s = (k0 + np.arange(n_out)) / BUS_RATE_HZ
-        body_raw, wheel_raw, tr = {}, {}, {}
+        body_raw, wheel_raw, ride_raw, tr = {}, {}, {}, {}
         rate = sc.input_rate_hz
         for j, c in enumerate(self.out_corners):
             i = self.out_idx[j]
@@ -318,6 +336,14 @@ class Simulator:
             tr[f"road_{c}_m"] = a[:, cn.A_ZR]
             tr[f"zs_{c}_m"] = a[:, cn.A_ZS] - self.ref_zs[i]
             tr[f"zu_{c}_m"] = a[:, cn.A_ZU] - self.ref_zu[i]
+            # Suspension compression from the design ride height: the model's heights are
+            # relative to the design configuration (plant.corner), where the spring carries
+            # the design load at zero deflection, so zu - zs is it (not zu_m - zs_m above,
+            # which are relative to this car's own rest position).
+            travel = a[:, cn.A_ZU] - a[:, cn.A_ZS]
+            tr[f"travel_{c}_m"] = travel
+            if c in self.ride_sensors:
+                ride_raw[c] = self.ride_sensors[c].read(travel * 1000.0)
             tr[f"vs_{c}_mps"] = a[:, cn.A_VS]
             tr[f"vu_{c}_mps"] = a[:, cn.A_VU]
             tr[f"body_accel_{c}_mps2"] = a[:, cn.A_ACC_S] + GRAVITY_MPS2
@@ -332,7 +358,7 @@ class Simulator:
             tr[f"health_{c}"] = np.full(n_out, sc.health_of(c))
         return SimResult(time_s=time_s, speed_kph=self.profile.speed_kph(time_s),
                          corners=self.out_corners, body_raw=body_raw, wheel_raw=wheel_raw,
-                         truth=tr, params=self.describe())
+                         truth=tr, params=self.describe(), ride_raw=ride_raw)
 
     def describe(self) -> dict[str, Any]:
         sc = self.sc
@@ -348,6 +374,7 @@ class Simulator:
             "integrator": {"method": "rk4", "dt_s": sc.dt_s, "input_rate_hz": sc.input_rate_hz,
                            "output_rate_hz": BUS_RATE_HZ},
             "sensors": self.sensor_specs,
+            "ride_height_sensors": {c.upper(): p for c, p in self.ride_specs.items()} or None,
             "gravity_mps2": GRAVITY_MPS2,
             "track": {"dx_m": self.track.dx_m, "length_m": self.track.length_m,
                       "rear_axle_start_x_m": 0.0,

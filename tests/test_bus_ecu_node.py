@@ -40,6 +40,28 @@ def test_decode_accel_raw_counts_and_named_errors() -> None:
         io.decode_accel(jumped, rx)
 
 
+def test_decode_ride_height_raw_values_and_named_errors() -> None:
+    values = {"RIDE_HEIGHT_FL": -2048, "RIDE_HEIGHT_FR": 2047, "RIDE_HEIGHT_RL": -7,
+              "RIDE_HEIGHT_RR": 420}
+    frame = codec.encode("RIDE_HEIGHT", {"SENSOR_STATUS": 1, **values}, 3)
+    assert io.decode_ride_height(frame) == (-2048, 2047, -7, 420)
+    assert io.decode_ride_height_frame(frame) == io.RideHeightFrame((-2048, 2047, -7, 420), 1)
+    assert all(isinstance(v, int) for v in io.decode_ride_height(frame))
+    assert io.RIDE_ID == 0x104 and io.RIDE_ID in io.RX_IDS
+    with pytest.raises(io.UnknownFrameError, match="is not RIDE_HEIGHT"):
+        io.decode_ride_height(codec.encode("VEHICLE_SPEED", {"SPEED": 1}, 0))
+    bad = can.Message(arbitration_id=0x104, data=bytes(frame.data), is_extended_id=False)
+    bad.data[6] ^= 0x10
+    with pytest.raises(io.E2ECrcError, match="RIDE_HEIGHT"):
+        io.decode_ride_height(bad)
+    rx = io.Receivers()
+    with pytest.raises(io.E2ECrcError, match="RIDE_HEIGHT"):
+        io.decode_ride_height(bad, rx)
+    assert io.decode_ride_height(frame, rx) == (-2048, 2047, -7, 420)
+    with pytest.raises(io.E2ECounterError, match="repeated"):
+        io.decode_ride_height(frame, rx)
+
+
 def test_encode_outputs_round_trip() -> None:
     senders = io.Senders()
     status = Status(3, 22938, 180, 2, 4321)
@@ -112,12 +134,14 @@ class Output(NamedTuple):
     amber_lamp: bool
 
 
-class Inp(NamedTuple):
+class Inp(NamedTuple):  # the fields of ecu.core.pipeline.CoreInput
     tick: int
     body_q4_11: tuple
     wheel_q4_11: tuple
     sample_ok: tuple
     speed_q9_7: int
+    ride_height_s12: tuple = (0, 0, 0, 0)
+    ride_fresh: tuple = (False, False, False, False)
 
 
 class RecordingCore:
@@ -220,3 +244,82 @@ def test_node_with_the_real_core_and_dtc_store(tmp_path) -> None:
     totals = {d.signals["DTC_TOTAL"] for d in decoded if d.name == "DTC_REPORT"}
     assert totals == {len(node.last_output.dtc_codes)}
     assert load_snapshot(store).snapshot == tuple(core.dtc_snapshot())
+
+
+# ---- RIDE_HEIGHT through the node ----------------------------------------------------------
+
+def ride_result(n: int, ride: dict) -> object:
+    """synthetic_result with ride-height counts (one per tick) for the corners in `ride`."""
+    result = synthetic_result(n)
+    result.ride_raw = ride
+    return result
+
+
+def test_ride_height_frames_reach_the_core_fresh_once() -> None:
+    import numpy as np
+
+    n = 40
+    ride = {c: (np.arange(n) * 3 + k * 100 - 150).astype(np.int16)
+            for k, c in enumerate(("fl", "fr", "rl", "rr"))}
+    frames = list(iter_frames(ride_result(n, ride)))
+    ride_frames = [f for f in frames if f.arbitration_id == io.RIDE_ID]
+    assert len(ride_frames) == n // 4  # ticks 0, 4, ..., 36
+    core, node, _, _ = run_node(frames)
+    node.finish()
+    assert node.summary()["errors"] == {}
+    inputs = {i.tick: i for i in core.inputs}
+    assert sorted(inputs) == list(range(n))
+    # tick k's RIDE_HEIGHT follows tick k's ACCEL frames, so tick k + 1 is the first step
+    # after it: fresh there only, with tick k's values, which stay until the next frame
+    for tick, inp in inputs.items():
+        sent = (tick - 1) // 4 * 4  # tick of the latest frame before this step
+        if tick == 0:
+            assert inp.ride_height_s12 == (0, 0, 0, 0) and inp.ride_fresh == (False,) * 4
+            continue
+        want = tuple(int(ride[c][sent]) for c in ("fl", "fr", "rl", "rr"))
+        assert inp.ride_height_s12 == want, tick
+        assert inp.ride_fresh == ((True,) * 4 if tick % 4 == 1 else (False,) * 4), tick
+    assert sum(any(i.ride_fresh) for i in core.inputs) == n // 4
+
+
+def test_ride_height_bad_crc_counted_status_and_limits_not_fresh() -> None:
+    import numpy as np
+
+    n = 24
+    ride = {"fl": np.full(n, 100, dtype=np.int16), "fr": np.full(n, -2048, dtype=np.int16),
+            "rl": np.full(n, 2047, dtype=np.int16), "rr": np.full(n, -5, dtype=np.int16)}
+    frames = list(iter_frames(ride_result(n, ride)))
+    index = [k for k, f in enumerate(frames) if f.arbitration_id == io.RIDE_ID]
+    frames[index[2]].data[3] ^= 0x01  # tick 8's frame: CRC error
+    status = codec.decode(frames[index[4]]).signals  # tick 16's frame: SENSOR_STATUS fault
+    status["SENSOR_STATUS"] = 2
+    del status["CRC"], status["COUNTER"]
+    frames[index[4]] = codec.encode("RIDE_HEIGHT", status, 4, timestamp=frames[index[4]].timestamp)
+    core, node, _, _ = run_node(frames)
+    node.finish()
+    assert node.summary()["errors"] == {"E2ECrcError": 1}
+    fresh = {i.tick: i.ride_fresh for i in core.inputs}
+    # limits (-2048, 2047) never fresh; the corrupt frame is not passed (tick 9 not fresh),
+    # the SENSOR_STATUS fault makes every corner not fresh (tick 17)
+    assert fresh[1] == fresh[5] == fresh[13] == fresh[21] == (True, False, False, True)
+    assert fresh[9] == fresh[17] == (False,) * 4
+    assert sum(any(v) for v in fresh.values()) == 4
+    values = {i.tick: i.ride_height_s12 for i in core.inputs}
+    assert values[9] == values[5] == (100, -2048, 2047, -5)  # still the last valid frame's
+
+
+def test_quarter_car_ride_height_fills_absent_corners_and_none_without_sensor() -> None:
+    import numpy as np
+
+    n = 12
+    result = synthetic_result(n)
+    result.corners = ("fl", "rr")
+    result.ride_raw = {"rr": np.full(n, 77, dtype=np.int16)}
+    decoded = [codec.decode(f) for f in iter_frames(result)]
+    rides = [d.signals for d in decoded if d.name == "RIDE_HEIGHT"]
+    assert len(rides) == 3
+    assert all((s["RIDE_HEIGHT_FL"], s["RIDE_HEIGHT_FR"], s["RIDE_HEIGHT_RL"],
+                s["RIDE_HEIGHT_RR"]) == (0, 0, 0, 77) for s in rides)
+    assert [s["COUNTER"] for s in rides] == [0, 1, 2]
+    result.ride_raw = {}
+    assert not any(f.arbitration_id == io.RIDE_ID for f in iter_frames(result))

@@ -28,7 +28,8 @@ def plant_log(tmp_path_factory) -> tuple[Path, list[can.Message]]:
     path = tmp_path_factory.mktemp("log") / "plant.log"
     count = write_log(result, path)
     frames = list(iter_frames(result))
-    assert count == len(frames) == 2 * 200 * 4 + 2 * 50 + 2 * 10
+    # 2 s: 4 ACCEL at 200/s, VEHICLE_SPEED and RIDE_HEIGHT at 50/s, OPERATION_CYCLE at 10/s
+    assert count == len(frames) == 2 * 200 * 4 + 2 * 50 + 2 * 50 + 2 * 10
     return path, frames
 
 

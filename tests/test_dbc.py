@@ -89,6 +89,46 @@ def test_accel_raw_is_sensor_count() -> None:
     assert frame.data[1] == 5
 
 
+def test_ride_height_message_layout_and_round_trip() -> None:
+    msg = load_database().get_message_by_name("RIDE_HEIGHT")
+    assert (msg.frame_id, msg.length, msg.cycle_time) == (0x104, 8, 20)
+    assert msg.senders == ["PLANT"]
+    assert e2e.data_id_base("RIDE_HEIGHT") == 192
+    layout = {s.name: (s.start, s.length, s.is_signed) for s in msg.signals}
+    assert layout == {"CRC": (0, 8, False), "COUNTER": (8, 4, False),
+                      "SENSOR_STATUS": (12, 4, False),
+                      "RIDE_HEIGHT_FL": (16, 12, True), "RIDE_HEIGHT_FR": (28, 12, True),
+                      "RIDE_HEIGHT_RL": (40, 12, True), "RIDE_HEIGHT_RR": (52, 12, True)}
+    for c in ("FL", "FR", "RL", "RR"):
+        sig = msg.get_signal_by_name(f"RIDE_HEIGHT_{c}")
+        assert (sig.scale, sig.offset, sig.unit) == (0.05, 0, "mm")
+        assert (sig.minimum, sig.maximum) == (-102.4, 102.35)
+        assert sig.receivers == ["ECU"]
+    values = {"SENSOR_STATUS": 0, "RIDE_HEIGHT_FL": -2048, "RIDE_HEIGHT_FR": 2047,
+              "RIDE_HEIGHT_RL": -1, "RIDE_HEIGHT_RR": 350}
+    frame = codec.encode("RIDE_HEIGHT", values, 9)
+    # 12-bit two's complement fields, little endian from bit 16: packed by hand
+    bits = 0
+    for k, v in enumerate((-2048, 2047, -1, 350)):
+        bits |= (v & 0xFFF) << (12 * k)
+    assert bytes(frame.data[2:]) == bits.to_bytes(6, "little")
+    assert frame.data[1] == 9  # SENSOR_STATUS 0 in the high nibble, counter in the low
+    # E2E profile 2: CRC-8H2F over bytes 1..7 and data ID 192 + counter
+    assert frame.data[0] == e2e.profile2_crc(frame.data, (192 + 9) % 256)
+    decoded = codec.decode(frame)
+    assert decoded.name == "RIDE_HEIGHT"
+    assert {k: decoded.signals[k] for k in values} == values
+    phys = msg.decode(bytes(frame.data), decode_choices=False)
+    assert phys["RIDE_HEIGHT_FL"] == pytest.approx(-102.4)
+    assert phys["RIDE_HEIGHT_RR"] == pytest.approx(17.5)
+    bad = bytearray(frame.data)
+    bad[5] ^= 0x01
+    import can
+
+    with pytest.raises(codec.E2ECrcError, match="RIDE_HEIGHT"):
+        codec.decode(can.Message(arbitration_id=0x104, data=bytes(bad), is_extended_id=False))
+
+
 def test_decode_rejects_bad_id_and_length() -> None:
     import can
 
@@ -113,10 +153,11 @@ def test_worst_case_frame_bits_match_literature() -> None:
 
 def test_bus_load_by_hand() -> None:
     load = busload.bus_load(load_database(), dtc_burst=16)
-    # hand calculation: 4 ACCEL x 200/s x 135 bit, VEHICLE_SPEED 50/s x 95, OPERATION_CYCLE
-    # 10/s x 95, 4 DAMPER_STATUS x 10/s x 135, DTC_REPORT 16 frames/s x 135
-    hand_bits = 4 * 200 * 135 + 50 * 95 + 10 * 95 + 4 * 10 * 135 + 16 * 135
-    assert hand_bits == 121260
+    # hand calculation: 4 ACCEL x 200/s x 135 bit, RIDE_HEIGHT 50/s x 135, VEHICLE_SPEED
+    # 50/s x 95, OPERATION_CYCLE 10/s x 95, 4 DAMPER_STATUS x 10/s x 135, DTC_REPORT 16
+    # frames/s x 135
+    hand_bits = 4 * 200 * 135 + 50 * 135 + 50 * 95 + 10 * 95 + 4 * 10 * 135 + 16 * 135
+    assert hand_bits == 128010
     assert load.bitrate_bps == 500_000
     assert load.bits_per_s == pytest.approx(hand_bits)
     assert load.load_pct == pytest.approx(100 * hand_bits / 500_000)
@@ -127,7 +168,7 @@ def test_cli_dbc_stats(capsys) -> None:
     dtc_total = busload.dtc_total()
     assert main(["dbc", "--stats", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
-    expected = 4 * 200 * 135 + 50 * 95 + 10 * 95 + 4 * 10 * 135 + dtc_total * 135
+    expected = 4 * 200 * 135 + 50 * 135 + 50 * 95 + 10 * 95 + 4 * 10 * 135 + dtc_total * 135
     assert out["bits_per_s"] == pytest.approx(expected)
     assert out["load_pct"] <= 35.0
     assert main(["dbc", "--stats"]) == 0

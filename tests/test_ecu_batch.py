@@ -25,13 +25,18 @@ FIELDS = ("state", "health_q15", "confidence_halfpct", "saturation_count", "vrel
 
 
 def _streaming(body: np.ndarray, wheel: np.ndarray, ok: np.ndarray,
-               cycles: tuple[int, ...]) -> dict[str, np.ndarray]:
+               cycles: tuple[int, ...], ride: np.ndarray | None = None,
+               fresh: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """The reference: EcuCore.step tick by tick, every CoreOutput field recorded."""
     core = EcuCore(CAL)
     rows: dict[str, list[object]] = {f: [] for f in FIELDS}
     bl, wl, okl = body.tolist(), wheel.tolist(), ok.tolist()
-    for k in range(len(bl)):
-        out = core.step(CoreInput(k, tuple(bl[k]), tuple(wl[k]), tuple(okl[k]), -1))  # type: ignore[arg-type]
+    n = len(bl)
+    rl = (np.zeros((n, 4), dtype=int) if ride is None else ride).tolist()
+    fl = (np.zeros((n, 4), dtype=bool) if fresh is None else fresh).tolist()
+    for k in range(n):
+        out = core.step(CoreInput(k, tuple(bl[k]), tuple(wl[k]), tuple(okl[k]), -1,  # type: ignore[arg-type]
+                                  tuple(rl[k]), tuple(fl[k])))
         if k in cycles:
             core.start_operation_cycle()
         cs = out.corners
@@ -112,6 +117,31 @@ def test_batch_equals_streaming_on_simulated_drives(
     if name == "heavy-front-C":
         assert (ref["state"][:, :2] == NO_VERDICT_LOAD).any() or (
             ref["state"][:, :2] == ROAD_TOO_ROUGH).any()
+
+
+def test_batch_equals_streaming_with_ride_heights() -> None:
+    """Ride heights as the node gives them, with a stretch where the RL sensor reads 35 mm
+    extended (the left-right check drops that axle's ride load) and a gap of no fresh
+    values: the ride-height path of the kernel (EMA, load, checks) equals the core's."""
+    from tools.evaluation.ecurun import ride_inputs
+
+    r = run(Scenario(road_class="B", speed_kph=80.0, duration_s=150.0, seed=3, model="full",
+                     sensor="mems", health=(1.0, 0.7, 0.75, 0.9), friction_n=50.0))
+    body, wheel = _counts(r)
+    rides = ride_inputs(r, body.shape[0])
+    assert rides is not None
+    ride, fresh = rides[0].copy(), rides[1].copy()
+    ride[90 * 200:110 * 200, 2] -= 700
+    fresh[60 * 200:70 * 200, :2] = False
+    ok = np.ones(body.shape, dtype=bool)
+    ref = _streaming(body, wheel, ok, (0,), ride, fresh)
+    batch = BatchEcu(CAL).run(body, wheel, None, (0,), ride_height_s12=ride, ride_fresh=fresh)
+    _assert_identical(batch, ref)
+    solved = BatchEcu(CAL, python_solve=True).run(body, wheel, None, (0,),
+                                                  ride_height_s12=ride, ride_fresh=fresh)
+    _assert_identical(solved, ref)
+    plain = _streaming(body, wheel, ok, (0,))
+    assert (ref["state"][-1, 2] == WORN) and (plain["state"][-1, 2] != WORN)
 
 
 def test_many_runs_at_once_equal_one_at_a_time(

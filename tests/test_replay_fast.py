@@ -443,3 +443,51 @@ def test_vectorised_e2e_crc_equals_dbc_e2e() -> None:
         want = [e2e.crc_ok(name, bytes(row[:length])) for row in flipped]
         assert e2e_crc_ok(name, length, flipped).tolist() == want
         assert not any(want)  # CRC-8H2F detects every single-bit error
+
+
+def bad_ride_heights(frames: list[can.Message]) -> None:
+    """RIDE_HEIGHT faults: a CRC error, a SENSOR_STATUS fault, a corner at the 12-bit limit,
+    a lost frame (the next one still in sequence) and a repeated counter."""
+    rides = [i for i, f in enumerate(frames) if f.arbitration_id == 0x104]
+    assert len(rides) == 150  # 600 ticks, every 4th
+    frames[rides[10]].data[4] ^= 0x20
+    for k, change in ((20, {"SENSOR_STATUS": 2}), (30, {"RIDE_HEIGHT_RL": 2047})):
+        s = codec.decode(frames[rides[k]]).signals
+        counter = s.pop("COUNTER")
+        del s["CRC"]
+        frames[rides[k]] = codec.encode("RIDE_HEIGHT", {**s, **change}, counter,
+                                        frames[rides[k]].timestamp)
+    frames.insert(rides[50] + 1, frames[rides[50]])  # repeated: counted, not passed
+    del frames[rides[40]]
+
+
+@pytest.mark.parametrize("accel_fault", [False, True])
+def test_ride_height_faults_same_in_both_engines(short_frames: list[can.Message],
+                                                 tmp_path: Path, accel_fault: bool) -> None:
+    frames = [can.Message(timestamp=f.timestamp, arbitration_id=f.arbitration_id,
+                          data=bytearray(f.data), is_extended_id=f.is_extended_id,
+                          channel=f.channel) for f in short_frames]
+    bad_ride_heights(frames)
+    if accel_fault:  # the aligned route
+        corrupt_crc(frames)
+    used, doc = assert_same(write(frames, tmp_path / "ride.log"))
+    assert used == "batch"
+    assert doc["ecu"]["errors"] == {"E2ECrcError": 1 + accel_fault, "E2ECounterError": 1}
+    p = fast.plan(read_table_of(tmp_path / "ride.log"))
+    assert (p.irregular is not None) == accel_fault
+    assert p.ride is not None and p.ride_fresh is not None
+    fresh_ticks = np.flatnonzero(p.ride_fresh.any(axis=1))
+    # 150 frames - lost - CRC - status fault = 147; their first step is tick 4 m + 1, but
+    # tick 100 with a corner missing is released late (the aligner's window), after the
+    # RIDE_HEIGHT frame of tick 100 arrived: that one is fresh at tick 100 itself
+    late = [100] if accel_fault else []
+    assert fresh_ticks.size == 147
+    assert [int(t) for t in fresh_ticks if t % 4 != 1] == late
+    assert p.ride_fresh[4 * 30 + 1].tolist() == [True, True, False, True]
+
+
+def read_table_of(path: Path):
+    from tools.replay.logread import ReadStats
+    from tools.replay.table import read_table
+
+    return read_table(path, ReadStats(str(path)))

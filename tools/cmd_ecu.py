@@ -1,6 +1,6 @@
 """`shockbench ecu`: the damper-health ECU as a process on the bus.
 
-Receives ACCEL_<C>, VEHICLE_SPEED and OPERATION_CYCLE, runs the integer firmware core
+Receives ACCEL_<C>, RIDE_HEIGHT, VEHICLE_SPEED and OPERATION_CYCLE, runs the integer firmware core
 (ecu.core EcuCore) per 200 Hz tick, sends DAMPER_STATUS_<C> every 100 ms of sample time and
 DTC_REPORT on change and every 1 s, and persists the DTC snapshot when it changes.
 SIGTERM / SIGINT: finish the pending ticks, send a last status, save, exit 0.
@@ -24,6 +24,7 @@ from tools.signals import stop_on_signals
 IDLE_FLUSH_S = 0.2  # no frame for this long: release the pending ticks
 RX_FILTERS = [
     {"can_id": min(io.ACCEL_IDS), "can_mask": 0x7FC, "extended": False},  # 0x100..0x103
+    {"can_id": io.RIDE_ID, "can_mask": 0x7FF, "extended": False},
     {"can_id": io.SPEED_ID, "can_mask": 0x7FF, "extended": False},
     {"can_id": io.CYCLE_ID, "can_mask": 0x7FF, "extended": False},
 ]

@@ -5,6 +5,7 @@ DIR/report.json and DIR/runs.jsonl (every run). See docs/results.md."""
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import datetime
 import json
 import subprocess
@@ -37,6 +38,9 @@ def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--from-runs", type=Path, metavar="RUNS.jsonl",
                    help="rebuild the report from the runs saved by an earlier campaign "
                         "(DIR/runs.jsonl) instead of running them")
+    p.add_argument("--no-ride-height", action="store_true",
+                   help="cars without ride-height sensors: the ECU sees the accelerometers "
+                        "and the speed only (the same plant runs otherwise)")
     p.add_argument("--list", action="store_true", help="print the runs and their commands")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(run=run)
@@ -86,6 +90,8 @@ def run(args: argparse.Namespace) -> int:
     if args.runs is not None and args.runs < 0:
         raise CliError(f"--runs must be >= 0, got {args.runs}")
     specs = campaign.suite_runs(args.suite, args.runs)
+    if args.no_ride_height:
+        specs = [dataclasses.replace(s, ride_height=False) for s in specs]
     if args.only:
         try:
             specs = campaign.select(specs, [r.strip() for r in args.only.split(",")
@@ -104,6 +110,8 @@ def run(args: argparse.Namespace) -> int:
         argv += ["--only", args.only]
     if args.runs is not None:
         argv += ["--runs", str(args.runs)]
+    if args.no_ride_height:
+        argv.append("--no-ride-height")
     if args.from_runs is not None:
         argv += ["--from-runs", str(args.from_runs)]
     if args.publish is not None:

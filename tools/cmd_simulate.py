@@ -38,6 +38,8 @@ def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--friction-n", type=float, default=50.0,
                    help="strut Coulomb friction, N (default 50)")
     p.add_argument("--no-topmount", action="store_true", help="rigid top mount")
+    p.add_argument("--no-ride-height", action="store_true",
+                   help="no ride-height sensors (no RIDE_HEIGHT frames)")
     p.add_argument("--tyre-scale", type=float, default=1.0, metavar="F",
                    help="tyre vertical stiffness factor, both axles (default 1 = 160 N/mm)")
     p.add_argument("--spring-scale", default="", metavar="F|F=F,R=F",
@@ -166,6 +168,7 @@ def scenario_from_args(args: argparse.Namespace):  # -> plant.scenario.Scenario
             damper_table=args.damper_table, damper_linear_ns_per_m=args.damper_linear,
             bumpstop=not args.no_bumpstop, sensor=args.sensor, load_kg=load,  # type: ignore[arg-type]
             friction_n=args.friction_n, topmount=not args.no_topmount,
+            ride_height_sensors=not args.no_ride_height,
             speed_profile=args.speed_profile, events=events, front=front, rear=rear,
             topmount_params=tm)
     except ValueError as err:

@@ -88,6 +88,29 @@ class Calibration:
     # WORN, against the stricter worn_rough_q15 (never OK); equal fractions close the band
     rough_worn_stop_frac_q15: int
     worn_rough_q15: int
+    # Ride height (optional RIDE_HEIGHT input, raw 0.05 mm, + = compression from the design
+    # ride height). Its mean while the suspension moves (friction broken) gives the corner
+    # load through the nominal static curve: spring up to rh_contact_raw, spring + soft
+    # bumpstop stage beyond; not used at or beyond rh_max_raw (hard stage) or before
+    # rh_min_samples values. That load, times rh_floor_q15 / rh_ref_q15, replaces the
+    # fixed load floor and both WORN references (ms_floor_kg, ms_worn_ref_kg,
+    # ms_worn_ref_stiff_kg).
+    rh_ema_shift: int  # EMA of the ride height: 2**-shift per value (after a fast start)
+    rh_min_samples: int
+    rh_kg_per_raw_q16: tuple[int, int, int, int]  # spring: kg of load per raw count
+    rh_stop_kg_per_raw_q16: tuple[int, int, int, int]  # soft bumpstop stage, added
+    rh_contact_raw: tuple[int, int, int, int]
+    rh_max_raw: tuple[int, int, int, int]
+    rh_floor_q15: int
+    rh_ref_q15: int
+    # plausibility: where the spring term is clean (load estimate >= ms_min_kg, which
+    # stiffening can only lower), a ride-height load below ms_est * rh_vs_est_min_q15 is
+    # not used (a sensor reading light would lower the WORN reference); nor is one below
+    # ms_min_kg
+    rh_vs_est_min_q15: int
+    # ... nor one whose axle partner's ride height differs by more than this (raw; a single
+    # faulty sensor), nor one without a settled partner
+    rh_lr_max_raw: int
     # Top-mount bush: y = b0 x + b1 x[n-1] + na1 y[n-1] (Q30) on the damper and friction
     # regressors; identity (1 << 30, 0, 0) for a rigid mount.
     bush_b0_q30: int
@@ -119,7 +142,9 @@ class Calibration:
                 raise ValueError(f"calibration {name} needs {n} entries")
         for name in ("health_gain_q16", "ms_design_kg", "ms_gain_q16", "travel_per_kg_q8x",
                      "stop_gate_travel_q8x", "ms_floor_kg", "ms_worn_ref_kg", "ms_min_kg",
-                     "ms_max_kg", "ms_stiff_min_kg", "ms_worn_ref_stiff_kg"):
+                     "ms_max_kg", "ms_stiff_min_kg", "ms_worn_ref_stiff_kg",
+                     "rh_kg_per_raw_q16", "rh_stop_kg_per_raw_q16", "rh_contact_raw",
+                     "rh_max_raw"):
             if len(getattr(self, name)) != N_CORNERS:
                 raise ValueError(f"calibration {name} needs 4 entries (FL FR RL RR)")
         if not 0 < self.ok_q15 < 65536 or not 0 < self.worn_q15 <= self.ok_q15:
@@ -129,6 +154,21 @@ class Calibration:
         if not 0 <= self.rough_stop_frac_q15 <= self.rough_worn_stop_frac_q15 <= 32768:
             raise ValueError("calibration needs 0 <= rough_stop_frac_q15 <= "
                              "rough_worn_stop_frac_q15 <= 32768")
+        if not 1 <= self.rh_ema_shift <= 12 or self.rh_min_samples < 1:
+            raise ValueError("calibration needs 1 <= rh_ema_shift <= 12, rh_min_samples >= 1")
+        if not all(0 < getattr(self, n) <= 65535 for n in ("rh_floor_q15", "rh_ref_q15",
+                                                           "rh_vs_est_min_q15")):
+            raise ValueError("calibration rh_floor_q15, rh_ref_q15 and rh_vs_est_min_q15 "
+                             "must be 1..65535")
+        for c in range(N_CORNERS):
+            if not (-2048 < self.rh_contact_raw[c] < self.rh_max_raw[c] <= 2047
+                    and 0 < self.rh_kg_per_raw_q16[c] < 1 << 24
+                    and 0 <= self.rh_stop_kg_per_raw_q16[c] < 1 << 24):
+                raise ValueError("calibration ride height: need -2048 < rh_contact_raw < "
+                                 "rh_max_raw <= 2047 and 0 < rh_kg_per_raw_q16 < 2**24 at "
+                                 "every corner")
+        if not 0 < self.rh_lr_max_raw < 4096:
+            raise ValueError("calibration rh_lr_max_raw must be 1..4095 raw counts")
         if self.solve_period_ticks < 2 or self.solve_period_ticks % 2:
             raise ValueError("calibration solve_period_ticks must be even and >= 2")
         for name in ("ms_floor_kg", "ms_worn_ref_kg", "ms_min_kg", "ms_max_kg",

@@ -138,6 +138,10 @@ class DamperEstimator:
         self.n_est = [0] * N_CORNERS
         self.ms_est_kg = [0] * N_CORNERS
         self.ms_gate_kg = [0] * N_CORNERS  # smoothed load estimate used by the stop gate
+        # Ride height (optional input): mean * 2**rh_ema_shift while the suspension moves,
+        # and the number of values in it (saturating).
+        self.rh_acc_s32 = [0] * N_CORNERS
+        self.rh_n_u16 = [0] * N_CORNERS
         self.conf_halfpct = [0] * N_CORNERS
         self.vrel_rms_q8v = [0] * N_CORNERS
         self.verdict = [LEARNING] * N_CORNERS
@@ -151,8 +155,10 @@ class DamperEstimator:
 
     # ------------------------------------------------------------------ per sample
     def step(self, body_q4_11: tuple[int, ...], wheel_q4_11: tuple[int, ...],
-             ok: tuple[bool, ...]) -> None:
-        """One tick. Formats: inputs int16 counts; all state int32, sums int64."""
+             ok: tuple[bool, ...], ride_s12: tuple[int, ...] = (0, 0, 0, 0),
+             ride_fresh: tuple[bool, ...] = (False, False, False, False)) -> None:
+        """One tick. Formats: inputs int16 counts (ride height s12, 0.05 mm, only where
+        ``ride_fresh``); all state int32, sums int64."""
         cal = self.cal
         k = cal.bp_shift
         half = 1 << (k - 1)
@@ -233,6 +239,10 @@ class DamperEstimator:
             self.vhat_q8v[c] = v
             ms = self.vms[c]
             self.vms[c] = ms + ((v * v - ms) >> cal.vrel_rms_shift)
+            # Ride height: averaged only while the suspension moves (strut friction
+            # broken), so a standstill's friction hysteresis does not enter the load.
+            if ride_fresh[c] and self.vrel_rms_q8v[c] >= cal.vrel_min_q8v:
+                self._ride(c, ride_s12[c])
             # Stop proximity: dynamic compression plus the static shift from the load.
             # The load estimate shifts the gate only once it is settled, and never below
             # the design position, so an early low-confidence estimate cannot lock the
@@ -320,6 +330,49 @@ class DamperEstimator:
                 self._solve(ax)
         self._update_states()
 
+    def _ride(self, c: int, r_s12: int) -> None:
+        """Ride-height EMA, 2**-rh_ema_shift per value after a fast start (1/2, 1/4, ...
+        while few values are in), held as mean * 2**rh_ema_shift (|mean| < 2**11)."""
+        k = self.cal.rh_ema_shift
+        n = self.rh_n_u16[c]
+        x = r_s12 << k
+        if n == 0:
+            acc = x
+        else:
+            s = 1
+            while s < k and (1 << s) <= n:
+                s += 1
+            acc = self.rh_acc_s32[c]
+            acc += (x - acc + (1 << (s - 1))) >> s
+        self.rh_acc_s32[c] = acc
+        if n < 0xFFFF:
+            self.rh_n_u16[c] = n + 1
+
+    def ride_load_kg(self, c: int) -> int:
+        """The corner load the ride height gives through the nominal static curve (spring,
+        then spring + soft bumpstop stage), or 0 when it is not usable (too few values, in
+        the hard stage, below ms_min_kg, lighter than a clean load estimate allows, or
+        implausible against the other corner of the axle)."""
+        cal = self.cal
+        p = c ^ 1  # the axle partner
+        if self.rh_n_u16[c] < cal.rh_min_samples or self.rh_n_u16[p] < cal.rh_min_samples:
+            return 0
+        k = cal.rh_ema_shift
+        x = (self.rh_acc_s32[c] + (1 << (k - 1))) >> k
+        dx = x - ((self.rh_acc_s32[p] + (1 << (k - 1))) >> k)
+        if x >= cal.rh_max_raw[c] or dx > cal.rh_lr_max_raw or -dx > cal.rh_lr_max_raw:
+            return 0
+        m = cal.ms_design_kg[c] + ((x * cal.rh_kg_per_raw_q16[c] + (1 << 15)) >> 16)
+        d = x - cal.rh_contact_raw[c]
+        if d > 0:
+            m += (d * cal.rh_stop_kg_per_raw_q16[c] + (1 << 15)) >> 16
+        if m < cal.ms_min_kg[c] or m > 0x7FFF:
+            return 0
+        ms = self.ms_est_kg[c]
+        if ms >= cal.ms_min_kg[c] and (m << 15) < ms * cal.rh_vs_est_min_q15:
+            return 0
+        return m
+
     # ------------------------------------------------------------------ once per second
     def _solve(self, ax: int) -> None:
         """Forget, solve, update health/load/confidence of the axle's two corners."""
@@ -384,10 +437,16 @@ class DamperEstimator:
             # can read low but never "service damper" (a false alarm is worse than none).
             # A load below ms_min_kg (stiffened on its stop) is judged against a reference
             # that covers the heaviest corner (ms_worn_ref_stiff_kg), and only for WORN.
+            # A ride-height load, where usable, replaces the floor and both references.
             ref = cal.ms_worn_ref_kg[c] if ms_kg >= cal.ms_min_kg[c] else (
                 cal.ms_worn_ref_stiff_kg[c])
+            floor = cal.ms_floor_kg[c]
+            m_rh = self.ride_load_kg(c)
+            if m_rh:
+                floor = (m_rh * cal.rh_floor_q15 + (1 << 14)) >> 15
+                ref = (m_rh * cal.rh_ref_q15 + (1 << 14)) >> 15
             hw = _raise_to_load(hq, ref, ms_kg)
-            hq = _raise_to_load(hq, cal.ms_floor_kg[c], ms_kg)
+            hq = _raise_to_load(hq, floor, ms_kg)
             self.health_q15[c] = hq
             if self.n_est[c] == 0:
                 self.ms_gate_kg[c] = ms_kg

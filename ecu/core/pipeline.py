@@ -33,6 +33,10 @@ class CoreInput(NamedTuple):
     wheel_q4_11: tuple[int, int, int, int]
     sample_ok: tuple[bool, bool, bool, bool]  # frame present for this tick and E2E-valid
     speed_q9_7: int  # latest VEHICLE_SPEED raw, -1 if unknown
+    # RIDE_HEIGHT raw (0.05 mm, + = compression from the design ride height), FL FR RL RR
+    ride_height_s12: tuple[int, int, int, int] = (0, 0, 0, 0)
+    # a new E2E-valid RIDE_HEIGHT value arrived for this tick (False: none, or no sensor)
+    ride_fresh: tuple[bool, bool, bool, bool] = (False, False, False, False)
 
 
 class CornerStatus(NamedTuple):
@@ -83,7 +87,7 @@ class EcuCore:
                 wheel[c] = self._last_wheel[c]
         sensors = self.plausibility.step(inp.body_q4_11, inp.wheel_q4_11, ok)
         est = self.estimator
-        est.step(tuple(body), tuple(wheel), ok)
+        est.step(tuple(body), tuple(wheel), ok, inp.ride_height_s12, inp.ride_fresh)
         window_end = est.ticks % self._period == 0
         damper = list(_NO_DAMPER)
         load = [_NC, _NC, _NC, _NC]

@@ -57,6 +57,7 @@ class RunSpec:
     range_g: float = 16.0  # sensor full scale: counts clip at +-range_g * 2048
     start_offset_s: float = 0.0  # the log starts this long into the drive
     potholes: tuple[tuple[float, float, float], ...] = ()  # (x_m, depth_m, length_m)
+    ride_height: bool = True  # the car has ride-height sensors (RIDE_HEIGHT frames)
 
     def as_dict(self) -> dict[str, Any]:
         d = asdict(self)
@@ -87,6 +88,7 @@ class RunSpec:
             duration_s=self.duration_s + self.start_offset_s, seed=self.seed, model=self.model,
             health=self.health, sensor=self.sensor, load_kg=load, friction_n=self.friction_n,
             topmount=self.topmount, events=events, front=front, rear=rear,
+            ride_height_sensors=self.ride_height,
             topmount_params=replace(tm, k_n_per_m=tm.k_n_per_m * self.topmount_k_scale))
 
     def output_errors(self) -> Any:
@@ -134,6 +136,8 @@ class RunSpec:
             args += ["--extra-bias-counts", _num(self.extra_bias_counts)]
         if self.range_g != 16.0:
             args += ["--range-g", _num(self.range_g)]
+        if not self.ride_height:
+            args.append("--no-ride-height")
         return args + ["--log", log_path]
 
     def reproduce_command(self, suite: str) -> str:

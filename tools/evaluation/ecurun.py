@@ -6,11 +6,13 @@ for the frames `plant.frames.iter_frames(result)` puts on the bus, without encod
 decoding the frames: per tick the four corners' int16 counts, sample_ok True, and the
 speed raw value of the latest VEHICLE_SPEED frame (sent every 4th tick *after* that tick's
 ACCEL frames, so tick k sees the frame of tick 4 * floor((k - 1) / 4); tick 0 sees none,
--1). The first OPERATION_CYCLE frame (tick 0, after the ACCEL frames) starts the operation
-cycle. It records what DAMPER_STATUS_<C> carries at the node's 100 ms cadence
-(tick % 20 == 0) plus the damper DTC status bytes. `run_ecu_frames` does the same through
-the replay engine's bus-free copy of the live node (the frames are really encoded, E2E
-protected, decoded): the tests compare the two.
+-1). RIDE_HEIGHT (when the result has ride heights) follows the same rule: tick
+4 m + 1 gets the value of tick 4 m as fresh, the others none. The first
+OPERATION_CYCLE frame (tick 0, after the ACCEL frames) starts the operation cycle. It
+records what DAMPER_STATUS_<C> carries at the node's 100 ms cadence (tick % 20 == 0)
+plus the damper DTC status bytes. `run_ecu_frames` does the same through the replay
+engine's bus-free copy of the live node (the frames are really encoded, E2E protected,
+decoded): the tests compare the two.
 
 `run_ecu(..., batch=True)` runs the batch form `ecu.batch.BatchEcu` instead (numba kernel,
 bit-identical to the streaming core per tick: tests/test_ecu_batch.py); same EcuTrace.
@@ -158,6 +160,29 @@ def _counts(result: Any, which: str) -> list[list[int]]:
     return [np.asarray(raw[c.lower()], dtype=np.int64).tolist() for c in CORNERS]
 
 
+def ride_inputs(result: Any, n: int) -> tuple[np.ndarray, np.ndarray] | None:
+    """(ride_height_s12, ride_fresh), each (n, 4), as the node gives them to the core for
+    the RIDE_HEIGHT frames of `result` (see the module docstring), or None when the result
+    has no ride-height sensors. A corner without one (a quarter-car run) is never fresh."""
+    raw = getattr(result, "ride_raw", None) or {}
+    if not raw:
+        return None
+    every = ticks_per_frame("RIDE_HEIGHT")
+    ride = np.zeros((n, N_CORNERS), dtype=np.int64)
+    fresh = np.zeros((n, N_CORNERS), dtype=np.bool_)
+    for c, name in enumerate(CORNERS):
+        r = raw.get(name.lower())
+        if r is None:
+            continue
+        r = np.asarray(r, dtype=np.int64)
+        if r.shape[0] != n:
+            raise ValueError(f"ride_raw[{name.lower()}] has {r.shape[0]} ticks, expected {n}")
+        sent = np.arange(0, n - 1, every)
+        ride[sent + 1, c] = r[sent]
+        fresh[sent + 1, c] = (r[sent] > -2048) & (r[sent] < 2047)
+    return ride, fresh
+
+
 def run_ecu(result: Any, core: Any = None,
             on_status: Callable[[int, Any], None] | None = None,
             batch: bool = False) -> EcuTrace:
@@ -183,9 +208,15 @@ def run_ecu(result: Any, core: Any = None,
     rows: list[tuple[int, ...]] = []
     speed = -1
     step = core.step
+    rides = ride_inputs(result, n)
+    no_ride = ((0, 0, 0, 0), (False, False, False, False))
+    ride_rows = no_ride
     for k in range(n):
+        if rides is not None:
+            ride_rows = (tuple(int(v) for v in rides[0][k]),  # type: ignore[assignment]
+                         tuple(bool(v) for v in rides[1][k]))
         out = step(CoreInput(k, (b0[k], b1[k], b2[k], b3[k]), (w0[k], w1[k], w2[k], w3[k]),
-                             ok, speed))
+                             ok, speed, *ride_rows))
         if k % SPEED_EVERY_TICKS == 0:  # this tick's VEHICLE_SPEED frame follows its ACCELs
             speed = speed_raw(speed_kph[k])
         if k == 0:  # the first OPERATION_CYCLE frame (IGNITION on) follows tick 0
@@ -211,7 +242,10 @@ def _run_ecu_batch(result: Any, core: Any,
     n = len(np.asarray(result.speed_kph))
     if body.shape[0] != n or wheel.shape[0] != n:
         raise ValueError(f"counts have {body.shape[0]} ticks, speed_kph {n}")
-    out = BatchEcu.from_core(core).run(body, wheel, None, cycle_start_after=(0,))
+    rides = ride_inputs(result, n)
+    out = BatchEcu.from_core(core).run(body, wheel, None, cycle_start_after=(0,),
+                                       ride_height_s12=None if rides is None else rides[0],
+                                       ride_fresh=None if rides is None else rides[1])
     rows_tick = list(range(0, n, STATUS_EVERY_TICKS))
     dtc_idx = list(damper_dtc_indices())
     if on_status is not None:

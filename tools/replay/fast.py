@@ -9,8 +9,9 @@ into the streaming engine's output bookkeeping (`OutputLog`). Two routes to the 
 
 - tick-indexed (`plan_regular`): when the four corners of each tick arrive together,
   E2E-valid, tick after tick, everything is vectorised (lengths, E2E CRC, alive counters,
-  SAMPLE_TICK groups, receive timeouts); VEHICLE_SPEED and OPERATION_CYCLE frames (6 % of the
-  frames) go through the node's own decoders, E2E receivers and cycle logic one by one.
+  SAMPLE_TICK groups, receive timeouts); RIDE_HEIGHT, VEHICLE_SPEED and OPERATION_CYCLE
+  frames (11 % of the frames) go through the node's own decoders, E2E receivers and cycle
+  logic one by one.
 - aligned (`plan_aligned`), for any other log: every received frame in file order through
   the node's own E2E receivers, `TickAligner` (gaps, late and duplicate samples, resyncs,
   receive timeouts) and cycle logic, with the ACCEL signals decoded vectorised; only the
@@ -36,6 +37,7 @@ from dbc.e2e import E2EStatus
 from ecu import io
 from ecu.node import (
     DTC_EVERY_TICKS,
+    RIDE_STALE_TICKS,
     SPEED_STALE_TICKS,
     STATUS_EVERY_TICKS,
     TICK_MODULO,
@@ -89,6 +91,10 @@ class Plan:
     ok: np.ndarray | None  # (G, 4) bool sample_ok, None = all True
     step_frame: np.ndarray  # (G,) index of the frame being processed when the tick steps
     speed: np.ndarray  # (G,) speed_q9_7 the core is given (-1 unknown)
+    # (G, 4) ride_height_s12 / ride_fresh the core is given (EcuNode._step); None = no
+    # RIDE_HEIGHT frame was accepted (all 0 / False)
+    ride: np.ndarray | None = None
+    ride_fresh: np.ndarray | None = None
     cycle_starts: list[int] = field(default_factory=list)  # ticks stepped before each start
     reports: list[tuple[int, int]] = field(default_factory=list)  # ignition off: (ticks, frame)
     errors: dict[str, int] = field(default_factory=dict)  # node error kinds, in node order
@@ -232,12 +238,17 @@ def _check_idle_flushes(ts: np.ndarray, rx_idx: np.ndarray, accel_before: np.nda
 
 def _plan_slow_streams(table: FrameTable, idx: np.ndarray, accel_before: np.ndarray,
                        p: Plan) -> None:
-    """VEHICLE_SPEED and OPERATION_CYCLE frames through the node's own decoders, E2E
-    receivers and cycle logic (`EcuNode.on_frame`, `_on_cycle`), in file order."""
+    """RIDE_HEIGHT, VEHICLE_SPEED and OPERATION_CYCLE frames through the node's own
+    decoders, E2E receivers and cycle logic (`EcuNode.on_frame`, `_on_cycle`), in file
+    order."""
     receivers = io.Receivers()
     ev_accel: list[int] = []  # ACCEL frames before each accepted speed frame
     ev_speed: list[int] = []
     ev_tick: list[int] = []
+    rv_accel: list[int] = []  # ACCEL frames before each accepted RIDE_HEIGHT frame
+    rv_values: list[tuple[int, ...]] = []
+    rv_valid: list[tuple[bool, ...]] = []
+    rv_tick: list[int] = []
     ignition: bool | None = None
     cycle_number: int | None = None
     first = int(p.tick[0]) if p.tick.shape[0] else 0
@@ -250,6 +261,12 @@ def _plan_slow_streams(table: FrameTable, idx: np.ndarray, accel_before: np.ndar
                 ev_accel.append(a)
                 ev_speed.append(speed)
                 ev_tick.append(first + (a - 1) // N_CORNERS if a else NO_TICK)
+            elif arb == io.RIDE_ID:
+                ride = io.decode_ride_height_frame(msg, receivers)
+                rv_accel.append(a)
+                rv_values.append(ride.heights_s12)
+                rv_valid.append(_ride_valid(ride))
+                rv_tick.append(first + (a - 1) // N_CORNERS if a else NO_TICK)
             elif arb == io.CYCLE_ID:
                 cycle = io.decode_operation_cycle(msg, receivers)
                 new_cycle = cycle.ignition and (
@@ -267,6 +284,15 @@ def _plan_slow_streams(table: FrameTable, idx: np.ndarray, accel_before: np.ndar
             kind = type(err).__name__
             p.errors[kind] = p.errors.get(kind, 0) + 1
     g = p.body.shape[0]
+    if rv_accel and g:  # EcuNode._step's ride heights: latest values, fresh once
+        at = np.searchsorted(np.array(rv_accel), N_CORNERS * np.arange(g) + N_CORNERS - 1,
+                             side="right") - 1
+        known = at >= 0
+        new = known & (at != np.concatenate(([-1], at[:-1])))
+        at = np.maximum(at, 0)
+        recent = known & (p.tick - np.array(rv_tick, dtype=np.int64)[at] <= RIDE_STALE_TICKS)
+        p.ride = np.where(recent[:, None], np.array(rv_values, dtype=np.int64)[at], 0)
+        p.ride_fresh = (recent & new)[:, None] & np.array(rv_valid, dtype=np.bool_)[at]
     if not ev_accel or not g:
         return
     at = np.searchsorted(np.array(ev_accel), N_CORNERS * np.arange(g) + N_CORNERS - 1,
@@ -276,6 +302,12 @@ def _plan_slow_streams(table: FrameTable, idx: np.ndarray, accel_before: np.ndar
     tick = p.tick
     fresh = known & (tick - np.array(ev_tick, dtype=np.int64)[at] <= SPEED_STALE_TICKS)
     p.speed = np.where(fresh, np.array(ev_speed, dtype=np.int64)[at], -1)
+
+
+def _ride_valid(frame: io.RideHeightFrame) -> tuple[bool, ...]:
+    """Per corner: usable as fresh (EcuNode._on_ride_height)."""
+    lo, hi = io.RIDE_RAW_LIMITS
+    return tuple(frame.sensor_status == 0 and lo < v < hi for v in frame.heights_s12)
 
 
 def plan_aligned(table: FrameTable, cat: _Frames) -> Plan:
@@ -298,9 +330,13 @@ def plan_aligned(table: FrameTable, cat: _Frames) -> Plan:
     ticks: list[AlignedTick] = []
     step_frame: list[int] = []
     speeds: list[int] = []
+    rides: list[tuple[int, ...]] = []
+    ride_fresh: list[tuple[bool, ...]] = []
     starts: list[int] = []
     reports: list[tuple[int, int]] = []
     speed, speed_tick = -1, None
+    no_ride, none_fresh = (0,) * N_CORNERS, (False,) * N_CORNERS
+    ride: list[Any] = [no_ride, none_fresh, None, False]  # values, valid, tick, new
     ignition: bool | None = None
     cycle_number: int | None = None
     ok_status = E2EStatus.OK
@@ -311,6 +347,13 @@ def plan_aligned(table: FrameTable, cat: _Frames) -> Plan:
             step_frame.append(frame)
             stale = speed_tick is None or t.tick - speed_tick > SPEED_STALE_TICKS
             speeds.append(-1 if stale else speed)
+            if ride[2] is None or t.tick - ride[2] > RIDE_STALE_TICKS:
+                rides.append(no_ride)
+                ride_fresh.append(none_fresh)
+            else:
+                rides.append(ride[0])
+                ride_fresh.append(ride[1] if ride[3] else none_fresh)
+            ride[3] = False
 
     def fail(err: io.FrameError) -> None:
         kind = type(err).__name__
@@ -342,6 +385,9 @@ def plan_aligned(table: FrameTable, cat: _Frames) -> Plan:
                     a = io.decode_accel(msg, receivers)  # raises: remote or wrong length
                     step(aligner.add(a.corner, a.sample_tick_raw, a.body_q4_11, a.wheel_q4_11),
                          i)
+                elif arb == io.RIDE_ID:  # EcuNode._on_ride_height
+                    r = io.decode_ride_height_frame(msg, receivers)
+                    ride[:] = [r.heights_s12, _ride_valid(r), aligner.newest, True]
                 elif arb == io.SPEED_ID:
                     speed = io.decode_speed(msg, receivers)
                     speed_tick = aligner.newest
@@ -365,7 +411,10 @@ def plan_aligned(table: FrameTable, cat: _Frames) -> Plan:
                    dtype=np.int64).reshape(g, 1 + 3 * N_CORNERS)
     return Plan(tick=arr[:, 0], body=arr[:, 1:5], wheel=arr[:, 5:9], ok=arr[:, 9:13] != 0,
                 step_frame=np.array(step_frame, dtype=np.int64),
-                speed=np.array(speeds, dtype=np.int64), cycle_starts=starts, reports=reports,
+                speed=np.array(speeds, dtype=np.int64),
+                ride=np.array(rides, dtype=np.int64).reshape(g, N_CORNERS),
+                ride_fresh=np.array(ride_fresh, dtype=np.bool_).reshape(g, N_CORNERS),
+                cycle_starts=starts, reports=reports,
                 errors=errors, late_frames=aligner.late_frames,
                 duplicate_frames=aligner.duplicate_frames, resyncs=aligner.resyncs)
 
@@ -448,7 +497,11 @@ def run_and_send(ecu: Any, p: Plan, now: np.ndarray, log: OutputLog) -> int:
     for k0, k1 in zip(bounds[:-1], bounds[1:], strict=True):
         for _ in range(starts.get(k0, 0)):
             ecu.start_operation_cycle()
-        o = ecu.run(p.body[k0:k1], p.wheel[k0:k1], None if p.ok is None else p.ok[k0:k1])
+        if p.ride is None or p.ride_fresh is None:
+            o = ecu.run(p.body[k0:k1], p.wheel[k0:k1], None if p.ok is None else p.ok[k0:k1])
+        else:
+            o = ecu.run(p.body[k0:k1], p.wheel[k0:k1], None if p.ok is None else p.ok[k0:k1],
+                        ride_height_s12=p.ride[k0:k1], ride_fresh=p.ride_fresh[k0:k1])
         fields = (o.state, o.health_q15, o.confidence_halfpct, o.saturation_count,
                   o.vrel_rms_q6_mmps)
         dtc = o.dtc_status

@@ -1,0 +1,73 @@
+"""Damper verdicts with and without the ride-height input, on the project's plant.
+
+Without a ride height the WORN decision must hold at the heaviest plausible load (the
+fixed references), so a correctly read corner at or below its design load can stay OK.
+With it, the corner is judged at the load its ride height gives. A ride-height sensor that
+reads light must not turn a healthy damper into a "service damper".
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ecu.calibration_io import load_calibration
+from ecu.core.estimator import WORN, DamperEstimator
+from plant.scenario import Scenario
+from plant.sim import SimResult, run
+from tools.evaluation.ecurun import ride_inputs
+
+CAL = load_calibration()
+FS = 200
+
+
+def _states(r: SimResult, ride_offset_raw: int | tuple[int, ...] | None) -> np.ndarray:
+    """States after every 1 s window; ride_offset_raw (per corner or all) added to the ride
+    heights; None: no ride-height input."""
+    body = np.stack([r.body_raw[c] for c in r.corners], 1).tolist()
+    wheel = np.stack([r.wheel_raw[c] for c in r.corners], 1).tolist()
+    n = len(body)
+    ride = np.zeros((n, 4), dtype=np.int64)
+    fresh = np.zeros((n, 4), dtype=bool)
+    if ride_offset_raw is not None:
+        rides = ride_inputs(r, n)
+        assert rides is not None
+        ride = np.clip(rides[0] + np.asarray(ride_offset_raw), -2047, 2046)
+        fresh = rides[1]
+    est = DamperEstimator(CAL)
+    ok = (True,) * 4
+    rows = []
+    rl, fl = ride.tolist(), fresh.tolist()
+    for k in range(n):
+        est.step(tuple(body[k]), tuple(wheel[k]), ok, tuple(rl[k]), tuple(fl[k]))
+        if (k + 1) % FS == 0:
+            rows.append(list(est.state))
+    return np.array(rows)
+
+
+def test_a_rear_at_design_load_with_h_075_is_worn_with_its_ride_height() -> None:
+    """The case tests/test_estimator_plant.py keeps as a strict xfail without ride height:
+    RL at its 480 kg design load, h = 0.75, read correctly but lifted above 0.80 by the
+    507 kg reference. With the ride height it is judged at its own load."""
+    r = run(Scenario(road_class="B", speed_kph=80.0, duration_s=150.0, seed=3, model="full",
+                     sensor="mems", health=(1.0, 0.7, 0.75, 0.9), friction_n=50.0))
+    assert r.ride_raw, "the plant's cars have ride-height sensors by default"
+    with_ride = _states(r, 0)
+    without = _states(r, None)
+    assert with_ride[-1, 2] == WORN and with_ride[-1, 1] == WORN
+    assert without[-1, 2] != WORN
+    for states in (with_ride, without):
+        assert not (states[:, 0] == WORN).any() and not (states[:, 3] == WORN).any()
+
+
+def test_a_ride_height_sensor_reading_light_gives_no_false_service_damper() -> None:
+    """Every damper at h = 0.9, 620 kg fronts with 100 N friction (the spring term is
+    stiffened, so the load estimate reads low). The ride heights read 20 mm too extended on
+    every corner (57 kg light at the front), or one sensor reads 35 mm too extended (93 kg
+    light at the rear, which without the left-right check gave 70 false WORN windows of
+    150). The cross-checks must keep every corner out of WORN."""
+    r = run(Scenario(road_class="C", speed_kph=70.0, duration_s=150.0, seed=14, model="full",
+                     sensor="mems", health=(0.9, 0.9, 0.9, 0.9),
+                     load_kg=(620.0, 620.0, 526.0, 526.0), friction_n=100.0))
+    for offset in (0, -400, (0, 0, -700, 0), (-700, 0, 0, 0)):
+        states = _states(r, offset)
+        assert not (states == WORN).any(), f"ride offset {offset} raw: a false WORN"
