@@ -75,13 +75,17 @@ class VehicleData:
     bumpstop_soft_n_per_m: float = 60_000.0
     # Ride-height input (RIDE_HEIGHT, 0.05 mm): the load it gives replaces the fixed floor
     # and WORN references, scaled by these factors; used from 30 s of values while the
-    # suspension moves (50 Hz) and not within 5 mm of the hard stage.
+    # suspension moves (50 Hz). Only where the spring alone carries the corner (static
+    # travel below rh_max, 3 mm before the stop): the soft stage's rate is the least known
+    # part of the static curve. With the stop curve (rh_max 65 mm) and a 0.96 reference the
+    # second simulator's heavy and stress grids gave 1-2 false service dampers of 256;
+    # with 24 mm, reference 1.0 and floor 0.92, none (docs/estimator.md, Ride height).
     ride_height_lsb_m: float = 0.00005
     rh_ema_shift: int = 10  # ~20 s at 50 Hz
     rh_min_samples: int = 1500
-    rh_floor: float = 0.96
-    rh_ref: float = 0.96
-    rh_max_m: float = 0.065
+    rh_floor: float = 0.92
+    rh_ref: float = 1.0
+    rh_max_m: float = 0.024
     rh_vs_est_min: float = 0.9375
     rh_lr_max_m: float = 0.015  # left-right ride-height difference still plausible
     friction_v0_mps: float = 0.005

@@ -54,9 +54,12 @@ def test_sensor_dtcs_reach_the_trace_on_every_path() -> None:
 def test_load_dtcs_reach_the_trace_on_every_path() -> None:
     # 700 kg fronts rest on their bumpstops: their load reads in the stiffened band, so after
     # LEARNING (about 60 s) they show NO_VERDICT_LOAD (never OK), and 30 such windows
-    # qualify the load DTC; the design-load rears stay clean.
+    # qualify the load DTC; the design-load rears stay clean. No ride-height sensors: with
+    # them the stiffened fronts' 1 s healths are rescaled to their (heavier) ride-height
+    # load, spread more, and stay LEARNING until about 80 s.
     result = run(Scenario(road_class="B", speed_kph=60.0, duration_s=100.0, sensor="mems",
-                          load_kg=(700.0, 700.0, 480.0, 480.0), seed=2))
+                          load_kg=(700.0, 700.0, 480.0, 480.0), seed=2,
+                          ride_height_sensors=False))
     for trace in (run_ecu(result), run_ecu(result, batch=True), run_ecu_frames(result)):
         assert trace.load_dtc_confirmed is not None
         assert trace.load_dtc_confirmed.tolist() == [True, True, False, False]

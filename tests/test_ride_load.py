@@ -12,7 +12,7 @@ import pytest
 from ecu.calibration_design import GRAVITY_MPS2, VehicleData, design
 from ecu.core.estimator import DamperEstimator
 
-VD = VehicleData()
+VD = VehicleData(rh_max_m=0.065)  # the static curve up into the soft bumpstop stage
 CAL = design(VD)
 LSB_M = 0.00005
 
@@ -59,6 +59,17 @@ def test_an_axle_whose_two_ride_heights_disagree_gives_no_load() -> None:
     est = _settled((0, 0, 0, 0))
     est.rh_n_u16[1] = CAL.rh_min_samples - 1  # the partner not settled yet
     assert est.ride_load_kg(0) == 0
+
+
+def test_the_shipped_calibration_uses_the_spring_part_only() -> None:
+    """Shipped: no ride load from 24 mm of travel on (3 mm before the stop's first contact,
+    whose soft-stage rate is the least known part of the curve)."""
+    est = DamperEstimator(design())
+    for _ in range(2000):
+        for c in range(4):
+            est._ride(c, 479 if c < 2 else 480)
+    assert est.ride_load_kg(0) == pytest.approx(_static_load_kg(0, 479 * LSB_M), abs=1.0)
+    assert est.ride_load_kg(2) == 0
 
 
 def test_no_load_before_enough_values_nor_in_the_hard_stage_nor_implausibly_light() -> None:

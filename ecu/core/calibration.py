@@ -161,12 +161,12 @@ class Calibration:
             raise ValueError("calibration rh_floor_q15, rh_ref_q15 and rh_vs_est_min_q15 "
                              "must be 1..65535")
         for c in range(N_CORNERS):
-            if not (-2048 < self.rh_contact_raw[c] < self.rh_max_raw[c] <= 2047
+            if not (-2048 < self.rh_contact_raw[c] <= 2047 and -2048 < self.rh_max_raw[c] <= 2047
                     and 0 < self.rh_kg_per_raw_q16[c] < 1 << 24
                     and 0 <= self.rh_stop_kg_per_raw_q16[c] < 1 << 24):
-                raise ValueError("calibration ride height: need -2048 < rh_contact_raw < "
-                                 "rh_max_raw <= 2047 and 0 < rh_kg_per_raw_q16 < 2**24 at "
-                                 "every corner")
+                raise ValueError("calibration ride height: need rh_contact_raw and "
+                                 "rh_max_raw in -2047..2047 and 0 < rh_kg_per_raw_q16 < "
+                                 "2**24 at every corner")
         if not 0 < self.rh_lr_max_raw < 4096:
             raise ValueError("calibration rh_lr_max_raw must be 1..4095 raw counts")
         if self.solve_period_ticks < 2 or self.solve_period_ticks % 2:
