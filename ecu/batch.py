@@ -84,6 +84,14 @@ def _raise_to_load(h_q15, load_kg, ms_kg, st, c):
 
 
 @njit(cache=True, inline="always")
+def _lower_to_load(h_q15, load_kg, ms_kg, st, c):
+    """estimator._lower_to_load: h * load / ms (Q15 factor, rounded) when 0 < load < ms."""
+    if not 0 < load_kg < ms_kg:
+        return h_q15
+    return (h_q15 * _div_sat32(load_kg, ms_kg, 15, st, c, False) + (1 << 14)) >> 15
+
+
+@njit(cache=True, inline="always")
 def _bush(x, st, j, cs, sat, c):
     """DamperEstimator._bush: the first-order Q30 section, state st[j] = x1, st[j+1] = y1."""
     y = _sat32((cs[24] * x + cs[25] * st[j] + cs[26] * st[j + 1] + (1 << 29)) >> 30, sat, c)
@@ -555,6 +563,7 @@ def _solve_nb(ax, rr, ry, cnt2, cnt4, vms, sat, cs, cal_rem, flag):
                 ref = (m_rh * cs[34] + (1 << 14)) >> 15
             hw = _raise_to_load(hq, ref, ms_kg, st, c)
             hq = _raise_to_load(hq, floor, ms_kg, st, c)
+            hq = _lower_to_load(hq, m_rh, ms_kg, st, c)
             c4[3, c] = hq
             if c4[7, c] == 0:
                 c4[9, c] = ms_kg

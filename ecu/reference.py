@@ -288,6 +288,8 @@ class FloatEstimator:
                             hw = min(hq * ref / ms_est[c], 65535 / 32768.0)
                         if 0.0 < ms_est[c] < floor:
                             hq = min(hq * floor / ms_est[c], 65535 / 32768.0)
+                        if 0.0 < m_rh < ms_est[c]:
+                            hq = hq * m_rh / ms_est[c]
                         ms_gate[c] = ms_est[c] if n_est[c] == 0 else (
                             ms_gate[c] + (ms_est[c] - ms_gate[c]) / 8.0)
                         if n_est[c] == 0:

@@ -56,3 +56,35 @@ def test_agreement_holds_on_a_rough_fast_road() -> None:
     both = ~np.isnan(ref.health) & ~np.isnan(h_int)
     assert both[30:].all()
     assert np.max(np.abs(h_int[both] - ref.health[both])) < 0.005
+
+
+def test_agreement_holds_with_ride_heights() -> None:
+    """The ride-height path (EMA, load, checks, rescaling both ways) in float and integer:
+    a light car (fronts 510 kg, rears 430 kg), so the ride load changes the health."""
+    from tools.evaluation.ecurun import ride_inputs
+
+    r = run(Scenario(road_class="B", speed_kph=70.0, duration_s=120.0, seed=6, sensor="mems",
+                     health=(0.7, 1.0, 0.9, 0.75), friction_n=80.0,
+                     load_kg=(510.0, 510.0, 430.0, 430.0)))
+    body = np.stack([r.body_raw[c] for c in r.corners], 1)
+    wheel = np.stack([r.wheel_raw[c] for c in r.corners], 1)
+    rides = ride_inputs(r, body.shape[0])
+    assert rides is not None
+    ride, fresh = rides
+    est = DamperEstimator(CAL)
+    h_int = []
+    rl, fl = ride.tolist(), fresh.tolist()
+    for n, (b, w) in enumerate(zip(body.tolist(), wheel.tolist(), strict=True)):
+        est.step(tuple(b), tuple(w), (True,) * 4, tuple(rl[n]), tuple(fl[n]))
+        if (n + 1) % FS == 0:
+            h_int.append([x / 32768 if k else np.nan for x, k in zip(est.h_ema_q15, est.n_est,
+                                                                     strict=True)])
+    assert all(est.ride_load_kg(c) for c in range(4))  # the ride load is in use
+    plain = FloatEstimator(CAL).run(body, wheel)
+    ref = FloatEstimator(CAL).run(body, wheel, None, ride, fresh)
+    h = np.array(h_int)
+    # from 40 s: the first solves' transient differs by up to 0.008 on this drive, with or
+    # without ride heights alike; the ride load is used from about 30 s of values on
+    assert not np.isnan(h[40:]).any() and not np.isnan(ref.health[40:]).any()
+    assert np.max(np.abs(h[40:] - ref.health[40:])) < 0.005
+    assert np.max(np.abs(ref.health[-1] - plain.health[-1])) > 0.02  # it changed h

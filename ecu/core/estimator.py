@@ -59,6 +59,15 @@ def _raise_to_load(h_q15: int, load_kg: int, ms_kg: int) -> int:
     return 65535 if h_q15 > 65535 else h_q15
 
 
+def _lower_to_load(h_q15: int, load_kg: int, ms_kg: int) -> int:
+    """Health rescaled to `load_kg` when the load estimate `ms_kg` is heavier:
+    h * load_kg / ms_kg (Q15 factor, rounded), else h unchanged. Only for the reported
+    health: the WORN decision's health is never lowered."""
+    if not 0 < load_kg < ms_kg:
+        return h_q15
+    return (h_q15 * div_sat(load_kg, ms_kg, 15, 32) + (1 << 14)) >> 15
+
+
 def _hp4(st: list[int], x: int, k: int, half: int, sat: SatCounter) -> int:
     """Four cascaded HP1 stages ``y = y - (y >> k) + x - x_prev`` (rounded shift), int32.
 
@@ -447,6 +456,10 @@ class DamperEstimator:
                 ref = (m_rh * cal.rh_ref_q15 + (1 << 14)) >> 15
             hw = _raise_to_load(hq, ref, ms_kg)
             hq = _raise_to_load(hq, floor, ms_kg)
+            # Sensor noise in the spring regressor shrinks theta_X, so the load estimate and
+            # h read high together: with a ride-height load, the reported h comes down by
+            # the same factor. It stays <= hw, so the WORN decision is unchanged.
+            hq = _lower_to_load(hq, m_rh, ms_kg)
             self.health_q15[c] = hq
             if self.n_est[c] == 0:
                 self.ms_gate_kg[c] = ms_kg
