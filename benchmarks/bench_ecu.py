@@ -25,6 +25,7 @@ from ecu.core.estimator import DamperEstimator
 from ecu.core.pipeline import CoreInput, EcuCore
 from plant.scenario import Scenario
 from plant.sim import run
+from tools.evaluation.ecurun import ride_inputs
 
 OPS: Counter[str] = Counter()
 
@@ -154,20 +155,25 @@ def main(argv: list[str] | None = None) -> None:
     wheel = np.stack([r.wheel_raw[c] for c in r.corners], 1).tolist()
     n = len(body)
     ok = (True,) * 4
+    # the RIDE_HEIGHT values as the node gives them (fresh every 4th tick)
+    rides = ride_inputs(r, n)
+    assert rides is not None
+    ride = [tuple(x) for x in rides[0].tolist()]
+    fresh = [tuple(x) for x in rides[1].tolist()]
 
     # --- measured operation counts (a 20 s stretch after the warm-up, every tick counted)
     _count_dividers()
     est = DamperEstimator(cal)
     start = min(n - 4000, cal.warmup_ticks + 200)
     for k in range(start):
-        est.step(tuple(body[k]), tuple(wheel[k]), ok)
+        est.step(tuple(body[k]), tuple(wheel[k]), ok, ride[k], fresh[k])
     peak: dict[str, int] = {}
     per_tick: list[Counter[str]] = []
     solve_ticks = []
     for k in range(start, min(n, start + 4000)):
         OPS.clear()
         est.step(tuple(CountingInt(x) for x in body[k]), tuple(CountingInt(x) for x in wheel[k]),
-                 ok)
+                 ok, tuple(CountingInt(x) for x in ride[k]), fresh[k])
         per_tick.append(Counter(OPS))
         solve_ticks.append(est.ticks % (cal.solve_period_ticks >> 1) == 0)
         _track_bits(est, peak)
@@ -191,7 +197,8 @@ def main(argv: list[str] | None = None) -> None:
     print(f"constants: {constant_bytes(cal)} bytes of calibration words (4 B each), shared")
 
     # --- streaming speed: the whole EcuCore (plausibility, estimator, DTC) and estimator
-    inputs = [CoreInput(k, tuple(body[k]), tuple(wheel[k]), ok, 60 * 128) for k in range(n)]
+    inputs = [CoreInput(k, tuple(body[k]), tuple(wheel[k]), ok, 60 * 128, ride[k], fresh[k])
+              for k in range(n)]
     core = EcuCore(cal)
     t0 = time.perf_counter()
     for inp in inputs:
@@ -203,7 +210,7 @@ def main(argv: list[str] | None = None) -> None:
     est = DamperEstimator(cal)
     t0 = time.perf_counter()
     for k in range(n):
-        est.step(tuple(body[k]), tuple(wheel[k]), ok)
+        est.step(tuple(body[k]), tuple(wheel[k]), ok, ride[k], fresh[k])
     dt = time.perf_counter() - t0
     print(f"DamperEstimator alone: {dt / n / 4 * 1e6:.1f} us per corner-sample, "
           f"{sim_s / dt:.1f}x real time")

@@ -9,6 +9,7 @@ reads light must not turn a healthy damper into a "service damper".
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from ecu.calibration_io import load_calibration
 from ecu.core.estimator import WORN, DamperEstimator
@@ -71,3 +72,13 @@ def test_a_ride_height_sensor_reading_light_gives_no_false_service_damper() -> N
     for offset in (0, -400, (0, 0, -700, 0), (-700, 0, 0, 0)):
         states = _states(r, offset)
         assert not (states == WORN).any(), f"ride offset {offset} raw: a false WORN"
+
+
+@pytest.mark.xfail(strict=True, reason="known gap: both ride heights of an axle reading 35 mm "
+                   "light on a friction-stiffened corner look like a light corner with a clean "
+                   "spring term; needs a ride-height plausibility monitor (docs/estimator.md)")
+def test_both_ride_heights_of_an_axle_reading_light_give_no_false_service_damper() -> None:
+    r = run(Scenario(road_class="C", speed_kph=70.0, duration_s=150.0, seed=14, model="full",
+                     sensor="mems", health=(0.9, 0.9, 0.9, 0.9),
+                     load_kg=(620.0, 620.0, 526.0, 526.0), friction_n=100.0))
+    assert not (_states(r, -700) == WORN).any()

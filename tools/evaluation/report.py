@@ -89,6 +89,8 @@ def build(results: Sequence[dict[str, Any]], meta: dict[str, Any]) -> dict[str, 
     return {
         "meta": {**meta, "ecu_form": ECU_FORM_NOTE, "runs": len(results),
                  "corners": len(rows),
+                 "ride_height_runs": sum(bool(r.get("spec", {}).get("ride_height"))
+                                         for r in results),
                  "distance_km": round(sum(r["metrics"]["distance_km"] for r in results), 3),
                  "driving_h": round(sum(r["metrics"]["driving_s"] for r in results) / 3600, 4)},
         "targets": targets,
@@ -177,7 +179,9 @@ def markdown(rep: dict[str, Any], figures: dict[str, str]) -> str:
          f"{m['driving_h']:.2f} h of driving; wall time {m.get('wall_s', 0):.0f} s on "
          f"{m.get('jobs', 1)} processes", f"- {m['ecu_form']}",
          "- Ground truth (damper health, distance) comes from the plant; the ECU sees only "
-         "the int16 accelerometer counts and the VEHICLE_SPEED raw value.", "",
+         "the int16 accelerometer counts, the VEHICLE_SPEED raw value and the RIDE_HEIGHT "
+         f"values of the cars that have ride-height sensors: {m.get('ride_height_runs', 0)} "
+         f"of {m['runs']} runs (`--no-ride-height`: none).", "",
          *METHOD, "## Targets", ""]
     L += _table(["target", "value", "required", "met"],
                 [[k, v["value"], v["target"], v["pass"]] for k, v in rep["targets"].items()])
