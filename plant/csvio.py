@@ -13,25 +13,33 @@ from dbc import ACCEL_LSB_MPS2
 
 # 6 decimals of m/s^2 is 1e-6, far below half an LSB (2.4e-3): raw = round(value / LSB).
 ACCEL_FMT = "%.6f"
+RIDE_LSB_MM = 0.05  # RIDE_HEIGHT counts; 2 decimals of mm give raw = round(mm / LSB) exactly
+RIDE_FMT = "%.2f"
 
 
-def sensor_columns(corners: tuple[str, ...]) -> list[str]:
+def sensor_columns(corners: tuple[str, ...], ride: tuple[str, ...] = ()) -> list[str]:
     cols = ["time_s", "speed_kph"]
     for c in corners:
         cols += [f"body_{c}", f"wheel_{c}"]
-    return cols
+    return cols + [f"ride_{c}" for c in ride]
 
 
 def write_sensor_csv(result: Any, path: str | PathLike[str]) -> Path:
-    """time_s,speed_kph,body_fl,wheel_fl,... (accelerometer readings in m/s^2, 200 Hz)."""
+    """time_s,speed_kph,body_fl,wheel_fl,...[,ride_fl,...] (accelerometer readings in m/s^2,
+    ride heights in mm where the result has them, 200 Hz)."""
     cols = [result.time_s, result.speed_kph]
     fmts = ["%.3f", "%.4f"]
     for c in result.corners:
         cols += [result.body_raw[c] * ACCEL_LSB_MPS2, result.wheel_raw[c] * ACCEL_LSB_MPS2]
         fmts += [ACCEL_FMT, ACCEL_FMT]
+    ride_raw = getattr(result, "ride_raw", None) or {}
+    ride = tuple(c for c in result.corners if c in ride_raw)
+    for c in ride:
+        cols.append(np.asarray(ride_raw[c]) * RIDE_LSB_MM)
+        fmts.append(RIDE_FMT)
     out = Path(path)
     np.savetxt(out, np.column_stack(cols), fmt=fmts, delimiter=",",
-               header=",".join(sensor_columns(result.corners)), comments="")
+               header=",".join(sensor_columns(result.corners, ride)), comments="")
     return out
 
 
@@ -42,6 +50,8 @@ def read_sensor_csv(path: str | PathLike[str]) -> dict[str, np.ndarray]:
     for name in list(out):
         if name.startswith(("body_", "wheel_")):
             out[f"{name}_raw"] = np.round(out[name] / ACCEL_LSB_MPS2).astype(np.int16)
+        elif name.startswith("ride_"):
+            out[f"{name}_raw"] = np.round(out[name] / RIDE_LSB_MM).astype(np.int16)
     return out
 
 

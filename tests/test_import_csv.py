@@ -43,6 +43,44 @@ def body_counts(log: Path, name: str = "ACCEL_FL", signal: str = "BODY_ACCEL") -
                      if m.arbitration_id == msg_id])
 
 
+def test_a_csv_with_ride_heights_gives_exactly_the_plants_frames(tmp_path: Path) -> None:
+    """ride_<c> columns (mm) become the RIDE_HEIGHT frames the plant would send."""
+    result = synthetic(300)
+    rng = np.random.default_rng(9)
+    result.ride_raw = {c: rng.integers(-600, 600, 300).astype(np.int16) for c in result.corners}
+    csv_path = write_sensor_csv(result, tmp_path / "sim.csv")
+    assert "ride_fl" in csv_path.read_text().splitlines()[0]
+    out = tmp_path / "imported.log"
+    assert cli.main(["import-csv", str(csv_path), "-o", str(out)]) == 0
+    got = list(read_log(out))
+    want = list(iter_frames(result))
+    ride_id = codec.message("RIDE_HEIGHT").frame_id
+    assert sum(m.arbitration_id == ride_id for m in want) == 75  # every 4th of 300 ticks
+    assert [(m.arbitration_id, bytes(m.data)) for m in got[:-1]] == \
+        [(m.arbitration_id, bytes(m.data)) for m in want]
+
+
+def test_ride_heights_beyond_the_field_are_clipped_and_counted(tmp_path: Path) -> None:
+    from tools.csv_import import read_measured_csv, to_bus_samples
+
+    t = np.arange(400) / 200.0
+    ride = np.where(np.arange(400) < 10, 150.0, -3.0)  # 150 mm: beyond +102.35 mm
+    rows = np.column_stack([t, np.full_like(t, 60.0), np.full_like(t, 9.81),
+                            np.full_like(t, 9.81), ride])
+    path = tmp_path / "r.csv"
+    np.savetxt(path, rows, fmt="%.6f", delimiter=",", header=HEADER + ",ride_fl",
+               comments="")
+    s = to_bus_samples(read_measured_csv(path))
+    assert s.clipped == {"ride_fl": 10}
+    assert s.ride_raw["fl"][0] == 2047 and s.ride_raw["fl"][-1] == -60
+
+
+def test_a_ride_column_without_its_accelerometers_is_an_error(tmp_path: Path) -> None:
+    path = tmp_path / "r.csv"
+    path.write_text(HEADER + ",ride_fr\n0,60,9.81,9.81,1.0\n0.005,60,9.81,9.81,1.0\n")
+    assert cli.main(["import-csv", str(path), "-o", str(tmp_path / "x.log")]) != 0
+
+
 def test_200hz_csv_gives_exactly_the_plants_frames(tmp_path: Path) -> None:
     result = synthetic(300)
     csv_path = write_sensor_csv(result, tmp_path / "sim.csv")

@@ -25,7 +25,7 @@ def test_simulate_writes_sensor_truth_and_sidecar(tmp_path: Path) -> None:
     assert rc == 0
     header = out.read_text().splitlines()[0]
     assert header == ("time_s,speed_kph,body_fl,wheel_fl,body_fr,wheel_fr,"
-                      "body_rl,wheel_rl,body_rr,wheel_rr")
+                      "body_rl,wheel_rl,body_rr,wheel_rr,ride_fl,ride_fr,ride_rl,ride_rr")
     data = csvio.read_sensor_csv(out)
     assert data["time_s"].size == 400
     np.testing.assert_allclose(np.diff(data["time_s"]), 0.005, atol=1e-9)
@@ -54,7 +54,7 @@ def test_quarter_single_corner_has_only_its_columns(tmp_path: Path) -> None:
                "--corners", "fl", "--damper-linear", "1500", "--no-bumpstop",
                "--no-topmount", "--friction-n", "0", "--sensor", "mems", "--csv", str(out)])
     assert rc == 0
-    assert out.read_text().splitlines()[0] == "time_s,speed_kph,body_fl,wheel_fl"
+    assert out.read_text().splitlines()[0] == "time_s,speed_kph,body_fl,wheel_fl,ride_fl"
 
 
 def test_simulate_log_uses_plant_frames(tmp_path: Path) -> None:

@@ -3,7 +3,9 @@
 Input is the format `shockbench simulate --csv` writes: a header line
 ``time_s,speed_kph,body_<c>,wheel_<c>,...`` for any subset of the corners fl fr rl rr
 (both columns of a corner), readings in m/s^2 as the accelerometers report them (specific
-force, +9.81 at rest), any constant sample rate >= 100 Hz.
+force, +9.81 at rest), any constant sample rate >= 100 Hz. Optional ``ride_<c>`` columns
+(corners with accelerometer columns only) carry a ride-height sensor's suspension travel
+in mm, + = compressed from the design ride height (as RIDE_HEIGHT, docs/can.md).
 
 - Validation (`CsvError`, one line naming the line and column): unknown, duplicate or
   missing columns, text / NaN / infinity in a number, time not strictly increasing, sample
@@ -18,6 +20,9 @@ force, +9.81 at rest), any constant sample rate >= 100 Hz.
 - Quantisation: round to the nearest count of 1/2048 g; values beyond the sensor's int16
   range (+-16 g) are CLIPPED and COUNTED (as the real sensor saturates), per column, never
   refused. Speeds outside the VEHICLE_SPEED field (0..511.99 km/h) are clipped and counted.
+  Ride heights are interpolated linearly (like the speed) and rounded to 0.05 mm; values
+  beyond the 12-bit field clip to its limits (which the ECU reads as a saturated sensor)
+  and are counted.
 """
 
 from __future__ import annotations
@@ -34,7 +39,7 @@ import can
 import numpy as np
 from scipy import signal
 
-from dbc import ACCEL_LSB_MPS2, accel_sample_rate_hz
+from dbc import ACCEL_LSB_MPS2, accel_sample_rate_hz, codec
 from plant.frames import ignition_off_frame, iter_frames
 
 CSV_CORNERS = ("fl", "fr", "rl", "rr")
@@ -45,6 +50,8 @@ STOP_ATTENUATION_DB = 80.0
 INT16_MIN, INT16_MAX = -32768, 32767
 SPEED_MAX_KPH = 0xFFFF / 128.0
 MAX_RATIO_DENOMINATOR = 1000
+RIDE_LSB_MM = float(codec.message("RIDE_HEIGHT").get_signal_by_name("RIDE_HEIGHT_FL").scale)
+RIDE_MIN, RIDE_MAX = -2048, 2047
 
 
 class CsvError(ValueError):
@@ -62,6 +69,7 @@ class MeasuredData:
     body_mps2: dict[str, np.ndarray]
     wheel_mps2: dict[str, np.ndarray]
     rate_hz: float
+    ride_mm: dict[str, np.ndarray] = field(default_factory=dict)  # ride_<c> columns
 
 
 @dataclass
@@ -75,23 +83,25 @@ class BusSamples:
     wheel_raw: dict[str, np.ndarray]
     input_rate_hz: float
     clipped: dict[str, int] = field(default_factory=dict)  # column -> samples clipped
+    ride_raw: dict[str, np.ndarray] = field(default_factory=dict)  # RIDE_HEIGHT counts
 
 
-def expected_columns(corners: tuple[str, ...]) -> list[str]:
+def expected_columns(corners: tuple[str, ...], ride: tuple[str, ...] = ()) -> list[str]:
     cols = ["time_s", "speed_kph"]
     for c in corners:
         cols += [f"body_{c}", f"wheel_{c}"]
-    return cols
+    return cols + [f"ride_{c}" for c in ride]
 
 
 def _header(path: Path, first: str) -> list[str]:
     names = [n.strip() for n in first.rstrip("\r\n").split(",")]
-    allowed = set(expected_columns(CSV_CORNERS))
+    allowed = set(expected_columns(CSV_CORNERS, CSV_CORNERS))
     seen: set[str] = set()
     for k, name in enumerate(names, 1):
         if name not in allowed:
             raise CsvError(f"{path}: line 1, column {k}: unknown column {name!r} (expected "
-                           f"time_s, speed_kph, body_<c>, wheel_<c> for c in fl fr rl rr)")
+                           f"time_s, speed_kph, body_<c>, wheel_<c> and optionally ride_<c> "
+                           f"for c in fl fr rl rr)")
         if name in seen:
             raise CsvError(f"{path}: line 1, column {k}: column {name!r} appears twice")
         seen.add(name)
@@ -106,6 +116,9 @@ def _header(path: Path, first: str) -> list[str]:
             if name not in seen:
                 raise CsvError(f"{path}: line 1: missing column {name!r} (corner {c} needs "
                                f"body_{c} and wheel_{c})")
+    for c in CSV_CORNERS:
+        if f"ride_{c}" in seen and c not in corners:
+            raise CsvError(f"{path}: line 1: column 'ride_{c}' without body_{c} and wheel_{c}")
     return names
 
 
@@ -192,7 +205,8 @@ def read_measured_csv(path: str | PathLike[str]) -> MeasuredData:
     corners = tuple(c for c in CSV_CORNERS if f"body_{c}" in cols)
     return MeasuredData(str(path), t, cols["speed_kph"], corners,
                         {c: cols[f"body_{c}"] for c in corners},
-                        {c: cols[f"wheel_{c}"] for c in corners}, rate_hz)
+                        {c: cols[f"wheel_{c}"] for c in corners}, rate_hz,
+                        {c: cols[f"ride_{c}"] for c in corners if f"ride_{c}" in cols})
 
 
 def resample_ratio(rate_hz: float, bus_rate_hz: int) -> tuple[int, int]:
@@ -249,7 +263,14 @@ def to_bus_samples(data: MeasuredData, bus_rate_hz: int | None = None) -> BusSam
     if over:
         clipped["speed_kph"] = over
     speed = np.clip(speed, 0.0, SPEED_MAX_KPH)
-    return BusSamples(time_s, speed, data.corners, body, wheel, data.rate_hz, clipped)
+    ride = {}
+    for c, mm in data.ride_mm.items():
+        raw = np.rint(np.interp(time_s, data.time_s, mm) / RIDE_LSB_MM)
+        over = int(np.count_nonzero((raw > RIDE_MAX) | (raw < RIDE_MIN)))
+        if over:
+            clipped[f"ride_{c}"] = over
+        ride[c] = np.clip(raw, RIDE_MIN, RIDE_MAX).astype(np.int16)
+    return BusSamples(time_s, speed, data.corners, body, wheel, data.rate_hz, clipped, ride)
 
 
 def write_candump(samples: BusSamples, path: str | PathLike[str], channel: str = "can0") -> int:

@@ -359,9 +359,9 @@ class DamperEstimator:
 
     def ride_load_kg(self, c: int) -> int:
         """The corner load the ride height gives through the nominal static curve (spring,
-        then spring + soft bumpstop stage), or 0 when it is not usable (too few values, in
-        the hard stage, below ms_min_kg, lighter than a clean load estimate allows, or
-        implausible against the other corner of the axle)."""
+        plus the soft bumpstop stage beyond rh_contact_raw), or 0 when it is not usable (too
+        few values, travel at or beyond rh_max_raw, below ms_min_kg, lighter than a clean
+        load estimate allows, or implausible against the other corner of the axle)."""
         cal = self.cal
         p = c ^ 1  # the axle partner
         if self.rh_n_u16[c] < cal.rh_min_samples or self.rh_n_u16[p] < cal.rh_min_samples:
