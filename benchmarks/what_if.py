@@ -5,7 +5,10 @@
 Runs an evaluation suite (the same runs, seeds and batch ECU as `shockbench eval`) once per
 variant and prints the report's targets for each:
 
-- `calibrated`: the ECU as shipped (the figures of docs/results.md).
+- `calibrated`: the ECU as shipped (the figures of docs/results.md: the cars have
+  ride-height sensors).
+- `no-ride-height`: the same runs without ride-height sensors (accelerometers only; the
+  figures of docs/results-accelerometers-only.md). The variants below are also without.
 - `true-load`: each run's calibration gets the run's true sprung loads as its load floor and
   WORN references (`ms_floor_kg`, `ms_worn_ref_kg`, `ms_worn_ref_stiff_kg`), so the
   stiffened-spring rescaling uses the true load instead of the worst plausible one: what a
@@ -32,11 +35,13 @@ from tools.evaluation import metrics, report  # noqa: E402
 from tools.evaluation.campaign import RunSpec, run_one, suite_runs  # noqa: E402
 from tools.evaluation.ecurun import load_calibration  # noqa: E402
 
-VARIANTS = ("calibrated", "true-load", "true-load-any", "no-extra-noise")
+VARIANTS = ("calibrated", "no-ride-height", "true-load", "true-load-any", "no-extra-noise")
 
 
 def _one(args: tuple[RunSpec, str, str, Any]) -> dict[str, Any]:
     spec, suite, variant, cal = args
+    if variant != "calibrated":
+        spec = dataclasses.replace(spec, ride_height=False)
     if variant == "no-extra-noise":
         spec = dataclasses.replace(spec, extra_noise_counts=0.0)
     elif variant.startswith("true-load"):
