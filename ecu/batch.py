@@ -505,7 +505,7 @@ def _solve_nb(ax, rr, ry, cnt2, cnt4, vms, sat, cs, cal_rem, flag):
     cs: forget_shift ridge period period_recip_q23 conf_data_q30 conf_spread_q30
     h_ema_shift conf_ticks_full, then per corner health_gain ms_gain ms_floor ms_worn_ref,
     the bush coefficients (24-26), per corner ms_worn_ref_stiff (27-30), the ride-height
-    words (31-35, see _ride_load_nb); cal_rem: the kernel's per-corner table (ms_min row
+    words (31-36, see _ride_load_nb); cal_rem: the kernel's per-corner table (ms_min row
     5, ms_design row 7, ride height rows 11-14)."""
     kf = cs[0]
     ridge = cs[1]
