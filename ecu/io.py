@@ -25,7 +25,7 @@ __all__ = [
     "AccelSample", "E2ECounterError", "E2ECrcError", "FrameError", "FrameLengthError",
     "RideHeightFrame", "UnknownFrameError", "Receivers", "Senders", "decode_accel",
     "decode_operation_cycle", "decode_ride_height", "decode_ride_height_frame", "decode_speed",
-    "encode_damper_status", "encode_dtc_report",
+    "encode_damper_status", "encode_dtc_report", "ride_usable",
 ]
 
 ACCEL_IDS: dict[int, int] = {
@@ -110,6 +110,15 @@ def decode_speed(msg: can.Message, receivers: Receivers | None = None) -> int:
     """VEHICLE_SPEED raw value (Q9.7 km/h)."""
     _expect(msg, (SPEED_ID,), "VEHICLE_SPEED")
     return _checked(msg, receivers).signals["SPEED"]
+
+
+def ride_usable(frame: RideHeightFrame) -> tuple[bool, bool, bool, bool]:
+    """Per corner: a value the node passes to the core as fresh (SENSOR_STATUS 0 and not at
+    a 12-bit limit, where the sensor saturated)."""
+    lo, hi = RIDE_RAW_LIMITS
+    ok = frame.sensor_status == 0
+    a, b, c, d = (ok and lo < v < hi for v in frame.heights_s12)
+    return a, b, c, d
 
 
 def decode_ride_height_frame(msg: can.Message, receivers: Receivers | None = None

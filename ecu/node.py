@@ -220,11 +220,8 @@ class EcuNode:
             self._step(tick)
 
     def _on_ride_height(self, frame: io.RideHeightFrame) -> None:
-        lo, hi = io.RIDE_RAW_LIMITS
-        ok = frame.sensor_status == 0
-        a, b, c, d = (ok and lo < v < hi for v in frame.heights_s12)
         self.ride_s12 = frame.heights_s12
-        self.ride_valid = (a, b, c, d)
+        self.ride_valid = io.ride_usable(frame)
         self.ride_tick = self.aligner.newest
         self.ride_new = True
 

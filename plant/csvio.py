@@ -10,11 +10,11 @@ from typing import Any
 import numpy as np
 
 from dbc import ACCEL_LSB_MPS2
+from plant.ride_height import RIDE_LSB_MM
 
 # 6 decimals of m/s^2 is 1e-6, far below half an LSB (2.4e-3): raw = round(value / LSB).
 ACCEL_FMT = "%.6f"
-RIDE_LSB_MM = 0.05  # RIDE_HEIGHT counts; 2 decimals of mm give raw = round(mm / LSB) exactly
-RIDE_FMT = "%.2f"
+RIDE_FMT = "%.2f"  # 2 decimals of mm give raw = round(mm / RIDE_LSB_MM) exactly
 
 
 def sensor_columns(corners: tuple[str, ...], ride: tuple[str, ...] = ()) -> list[str]:

@@ -39,8 +39,11 @@ import can
 import numpy as np
 from scipy import signal
 
-from dbc import ACCEL_LSB_MPS2, accel_sample_rate_hz, codec
+from dbc import ACCEL_LSB_MPS2, accel_sample_rate_hz
 from plant.frames import ignition_off_frame, iter_frames
+from plant.ride_height import RAW_MAX as RIDE_MAX
+from plant.ride_height import RAW_MIN as RIDE_MIN
+from plant.ride_height import RIDE_LSB_MM
 
 CSV_CORNERS = ("fl", "fr", "rl", "rr")
 MIN_RATE_HZ = 100.0
@@ -50,8 +53,6 @@ STOP_ATTENUATION_DB = 80.0
 INT16_MIN, INT16_MAX = -32768, 32767
 SPEED_MAX_KPH = 0xFFFF / 128.0
 MAX_RATIO_DENOMINATOR = 1000
-RIDE_LSB_MM = float(codec.message("RIDE_HEIGHT").get_signal_by_name("RIDE_HEIGHT_FL").scale)
-RIDE_MIN, RIDE_MAX = -2048, 2047
 
 
 class CsvError(ValueError):

@@ -167,6 +167,9 @@ def ride_inputs(result: Any, n: int) -> tuple[np.ndarray, np.ndarray] | None:
     raw = getattr(result, "ride_raw", None) or {}
     if not raw:
         return None
+    from ecu.io import RIDE_RAW_LIMITS
+
+    lo, hi = RIDE_RAW_LIMITS  # the node's rule: a value at a limit is never fresh
     every = ticks_per_frame("RIDE_HEIGHT")
     ride = np.zeros((n, N_CORNERS), dtype=np.int64)
     fresh = np.zeros((n, N_CORNERS), dtype=np.bool_)
@@ -179,7 +182,7 @@ def ride_inputs(result: Any, n: int) -> tuple[np.ndarray, np.ndarray] | None:
             raise ValueError(f"ride_raw[{name.lower()}] has {r.shape[0]} ticks, expected {n}")
         sent = np.arange(0, n - 1, every)
         ride[sent + 1, c] = r[sent]
-        fresh[sent + 1, c] = (r[sent] > -2048) & (r[sent] < 2047)
+        fresh[sent + 1, c] = (r[sent] > lo) & (r[sent] < hi)
     return ride, fresh
 
 

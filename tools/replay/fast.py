@@ -265,7 +265,7 @@ def _plan_slow_streams(table: FrameTable, idx: np.ndarray, accel_before: np.ndar
                 ride = io.decode_ride_height_frame(msg, receivers)
                 rv_accel.append(a)
                 rv_values.append(ride.heights_s12)
-                rv_valid.append(_ride_valid(ride))
+                rv_valid.append(io.ride_usable(ride))
                 rv_tick.append(first + (a - 1) // N_CORNERS if a else NO_TICK)
             elif arb == io.CYCLE_ID:
                 cycle = io.decode_operation_cycle(msg, receivers)
@@ -302,12 +302,6 @@ def _plan_slow_streams(table: FrameTable, idx: np.ndarray, accel_before: np.ndar
     tick = p.tick
     fresh = known & (tick - np.array(ev_tick, dtype=np.int64)[at] <= SPEED_STALE_TICKS)
     p.speed = np.where(fresh, np.array(ev_speed, dtype=np.int64)[at], -1)
-
-
-def _ride_valid(frame: io.RideHeightFrame) -> tuple[bool, ...]:
-    """Per corner: usable as fresh (EcuNode._on_ride_height)."""
-    lo, hi = io.RIDE_RAW_LIMITS
-    return tuple(frame.sensor_status == 0 and lo < v < hi for v in frame.heights_s12)
 
 
 def plan_aligned(table: FrameTable, cat: _Frames) -> Plan:
@@ -387,7 +381,7 @@ def plan_aligned(table: FrameTable, cat: _Frames) -> Plan:
                          i)
                 elif arb == io.RIDE_ID:  # EcuNode._on_ride_height
                     r = io.decode_ride_height_frame(msg, receivers)
-                    ride[:] = [r.heights_s12, _ride_valid(r), aligner.newest, True]
+                    ride[:] = [r.heights_s12, io.ride_usable(r), aligner.newest, True]
                 elif arb == io.SPEED_ID:
                     speed = io.decode_speed(msg, receivers)
                     speed_tick = aligner.newest
@@ -497,11 +491,9 @@ def run_and_send(ecu: Any, p: Plan, now: np.ndarray, log: OutputLog) -> int:
     for k0, k1 in zip(bounds[:-1], bounds[1:], strict=True):
         for _ in range(starts.get(k0, 0)):
             ecu.start_operation_cycle()
-        if p.ride is None or p.ride_fresh is None:
-            o = ecu.run(p.body[k0:k1], p.wheel[k0:k1], None if p.ok is None else p.ok[k0:k1])
-        else:
-            o = ecu.run(p.body[k0:k1], p.wheel[k0:k1], None if p.ok is None else p.ok[k0:k1],
-                        ride_height_s12=p.ride[k0:k1], ride_fresh=p.ride_fresh[k0:k1])
+        o = ecu.run(p.body[k0:k1], p.wheel[k0:k1], None if p.ok is None else p.ok[k0:k1],
+                    ride_height_s12=None if p.ride is None else p.ride[k0:k1],
+                    ride_fresh=None if p.ride_fresh is None else p.ride_fresh[k0:k1])
         fields = (o.state, o.health_q15, o.confidence_halfpct, o.saturation_count,
                   o.vrel_rms_q6_mmps)
         dtc = o.dtc_status
