@@ -172,6 +172,9 @@ def main(argv: list[str] | None = None) -> None:
     solve_ticks = []
     for k in range(start, min(n, start + 4000)):
         OPS.clear()
+        # the rms comes from an integer square root once per solve; the ride-height path
+        # reads it every sample (damper jacking), so its arithmetic counts too
+        est.vrel_rms_q8v = [CountingInt(x) for x in est.vrel_rms_q8v]
         est.step(tuple(CountingInt(x) for x in body[k]), tuple(CountingInt(x) for x in wheel[k]),
                  ok, tuple(CountingInt(x) for x in ride[k]), fresh[k])
         per_tick.append(Counter(OPS))

@@ -457,10 +457,25 @@ def _isqrt(x):
 
 
 @njit(cache=True)
-def _ride_nb(c4, c, r, k):
-    """DamperEstimator._ride on cnt4 rows 16 (rh_acc) and 17 (rh_n)."""
+def _ride_nb(c4, c, r, k, cal_rem, nj, fade, fade_recip):
+    """DamperEstimator._ride on cnt4 rows 16 (rh_acc) and 17 (rh_n); the jacking table in
+    cal_rem rows 15-17 (sigma, force, slope; nj points) and 18 (raw per cN), the stop
+    contact in row 13."""
     n = c4[17, c]
-    x = r << k
+    sv = c4[11, c]
+    j = 1
+    while j < nj and cal_rem[15, j] <= sv:
+        j += 1
+    j -= 1
+    f_cn = cal_rem[16, j] + (((sv - cal_rem[15, j]) * cal_rem[17, j]) >> 24)
+    jack = (f_cn * cal_rem[18, c] + (1 << 15)) >> 16
+    p = r if n == 0 else (c4[16, c] + (1 << (k - 1))) >> k
+    room = cal_rem[13, c] - p
+    if room <= 0:
+        jack = 0
+    elif room < fade:
+        jack = (jack * room * fade_recip + (1 << 15)) >> 16
+    x = (r - jack) << k
     if n == 0:
         acc = x
     else:
@@ -619,6 +634,9 @@ def _kernel(k, phase, t_end, body_in, wheel_in, ok_in, ride_in, fresh_in,
     flatc = ci[30]
     rough_worn_frac = ci[31]
     worn_rough = ci[32]
+    nj = ci[33]
+    jack_fade = ci[34]
+    jack_fade_recip = ci[35]
     phi = np.empty(10, np.int64)
     # cnt2 rows: n_acc, holdoff, valid_ticks; cnt4 rows: rough_hold, stop_ticks, stop_frac,
     # health, h_ema, hw_ema, spread, n_est, ms_est, ms_gate, conf, vrel_rms, verdict, state,
@@ -778,7 +796,8 @@ def _kernel(k, phase, t_end, body_in, wheel_in, ok_in, ride_in, fresh_in,
                 ms = vms[c]
                 vms[c] = ms + ((v * v - ms) >> vrel_shift)
                 if fresh_in[k, c] and cnt4[11, c] >= vrel_min:
-                    _ride_nb(cnt4, c, ride_in[k, c], cs[32])
+                    _ride_nb(cnt4, c, ride_in[k, c], cs[32], cal_rem, nj, jack_fade,
+                             jack_fade_recip)
                 stat = 0
                 if cnt4[7, c] >= load_gate_min:
                     dm = cnt4[9, c] - cal_rem[7, c]
@@ -1014,9 +1033,11 @@ class BatchEcu:
             cal.rough_ticks_hold, cal.rough_stop_frac_q15,
             1 if core.dtc.config.damper_requires_sensor_tests_complete else 0, nrem,
             1 if python_solve else 0, cal.flat_clip_min_raw, cal.rough_worn_stop_frac_q15,
-            cal.worn_rough_q15],
+            cal.worn_rough_q15, len(cal.rh_jack_v_q8v), cal.rh_jack_fade_raw,
+            est._fade_recip_q16],
             dtype=np.int64)
-        rem = np.zeros((15, max(nrem, 4)), dtype=np.int64)
+        nj = len(cal.rh_jack_v_q8v)
+        rem = np.zeros((19, max(nrem, 4, nj)), dtype=np.int64)
         rem[0, :nrem] = cal.rem_v_q8v
         rem[1, :nrem] = cal.rem_comp_q8v
         rem[2, :nrem] = cal.rem_reb_q8v
@@ -1032,6 +1053,10 @@ class BatchEcu:
         rem[12, :4] = cal.rh_stop_kg_per_raw_q16
         rem[13, :4] = cal.rh_contact_raw
         rem[14, :4] = cal.rh_max_raw
+        rem[15, :nj] = cal.rh_jack_v_q8v
+        rem[16, :nj] = cal.rh_jack_force_cn
+        rem[17, :nj] = cal.rh_jack_slope_q24
+        rem[18, :4] = cal.rh_raw_per_cn_q16
         self.rem = rem
         kinds = core.dtc.config.kinds
         dcfg = np.zeros((N_DTC, 10), dtype=np.int64)

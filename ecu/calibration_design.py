@@ -88,6 +88,20 @@ class VehicleData:
     rh_max_m: float = 0.024
     rh_vs_est_min: float = 0.9375
     rh_lr_max_m: float = 0.015  # left-right ride-height difference still plausible
+    # Damper jacking (docs/estimator.md, Ride height): rebound is stronger than
+    # compression, so while driving the mean damper force pulls the corner down by
+    # -E[F_nom(v)] / Ks, v ~ N(0, sigma), sigma the relative-velocity rms the ECU measures:
+    # 1-7 mm up to 0.15 m/s, up to 4 % of the load. Tabulated at these sigmas up to
+    # rh_jack_sigma_full_mps; from there linearly to 0 at rh_jack_sigma_zero_mps and 0
+    # beyond (rough roads: stop contacts and top-out push back; on the plant the mean shift
+    # of corners far from the stop follows the expectation within 0.5 mm up to 0.15 m/s
+    # and falls below it beyond). Faded out by mean travel over the last rh_jack_fade_m
+    # before the stop contact (the stop pushes back: near it the expectation over-predicts
+    # by 1-4 mm).
+    rh_jack_sigma_mps: tuple[float, ...] = (0.0, 0.01, 0.02, 0.035, 0.05, 0.075, 0.10, 0.125)
+    rh_jack_sigma_full_mps: float = 0.15
+    rh_jack_sigma_zero_mps: float = 0.40
+    rh_jack_fade_m: float = 0.017
     friction_v0_mps: float = 0.005
     lp_hz: float = 8.0  # low enough that the top-mount series compliance stays small
     bp_shift: int = 7  # HP1 corner ~ 0.25 Hz
@@ -133,6 +147,16 @@ def nominal_force_n(v_mps: np.ndarray, vd: VehicleData) -> np.ndarray:
     return np.where(v >= 0, interp(fc), -interp(fr))
 
 
+def jacking_force_n(sigma_mps: np.ndarray, vd: VehicleData) -> np.ndarray:
+    """-E[F_nom(v)] for v ~ N(0, sigma): the mean downward pull of the nominal damper (N),
+    by numerical integration over +-8 sigma."""
+    u = np.linspace(-8.0, 8.0, 4001)
+    w = np.exp(-0.5 * u * u)
+    w /= w.sum()
+    return np.array([-float(np.sum(w * nominal_force_n(u * s, vd))) for s in
+                     np.atleast_1d(np.asarray(sigma_mps, float))])
+
+
 def linear_slope_ns_per_m(vd: VehicleData) -> float:
     """c0: least-squares slope of the nominal curve for a 0.06 m/s rms Gaussian velocity."""
     v = np.linspace(-0.25, 0.25, 2001)
@@ -164,6 +188,12 @@ def design(vd: VehicleData | None = None) -> Calibration:
     bush = bush_q30(vd, c0)
     travel_per_kg = GRAVITY_MPS2 / ks / M_PER_Q8X
     fric_gain = (1 << 14) / (vd.friction_v0_mps / MPS_PER_Q8V)
+    sig = [*vd.rh_jack_sigma_mps, vd.rh_jack_sigma_full_mps, vd.rh_jack_sigma_zero_mps]
+    jack_v = np.round(np.array(sig) / MPS_PER_Q8V).astype(np.int64)
+    jack_cn = np.round(jacking_force_n(jack_v * MPS_PER_Q8V, vd) * 100.0).astype(np.int64)
+    jack_cn[-1] = 0
+    jack_slope = np.diff(jack_cn) / np.diff(jack_v)
+    jack_slope_q24 = [int(round(x * (1 << 24))) for x in [*jack_slope, 0.0]]
     return Calibration(
         sample_rate_hz=FS_HZ,
         bp_shift=vd.bp_shift,
@@ -235,6 +265,12 @@ def design(vd: VehicleData | None = None) -> Calibration:
         rh_ref_q15=int(round(vd.rh_ref * 32768)),
         rh_vs_est_min_q15=int(round(vd.rh_vs_est_min * 32768)),
         rh_lr_max_raw=int(round(vd.rh_lr_max_m / vd.ride_height_lsb_m)),
+        rh_jack_v_q8v=tuple(int(x) for x in jack_v),
+        rh_jack_force_cn=tuple(int(x) for x in jack_cn),
+        rh_jack_slope_q24=tuple(jack_slope_q24),
+        rh_raw_per_cn_q16=tuple(int(round(  # type: ignore[arg-type]
+            0.01 / k / vd.ride_height_lsb_m * 65536)) for k in ks),
+        rh_jack_fade_raw=int(round(vd.rh_jack_fade_m / vd.ride_height_lsb_m)),
         bush_b0_q30=bush[0],
         bush_b1_q30=bush[1],
         bush_na1_q30=bush[2],

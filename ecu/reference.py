@@ -216,16 +216,24 @@ class FloatEstimator:
         verdict = [LEARNING] * 4
         rh_mean = np.zeros(4)
         rh_n = np.zeros(4, int)
+        jack_v = np.array(cal.rh_jack_v_q8v, float)
+        jack_f = np.array(cal.rh_jack_force_cn, float)
+        jack_k = np.array(cal.rh_raw_per_cn_q16, float) / 65536.0
         out_t, out_h, out_m, out_c, out_s = [], [], [], [], []
         for i in range(n):
             tick = i + 1
             vms += (vhat[i] ** 2 - vms) * vms_e
             for c in range(4):
                 if fresh[i, c] and vrms[c] >= cal.vrel_min_q8v:
-                    # EMA 2**-shift, fast start: weight 2**-s with 2**(s-1) <= n < 2**s
+                    # minus the damper jacking (the table as floats), then an EMA 2**-shift
+                    # with a fast start: weight 2**-s with 2**(s-1) <= n < 2**s
+                    jack = float(np.interp(vrms[c], jack_v, jack_f)) * jack_k[c]
+                    p = ride[i, c] if rh_n[c] == 0 else rh_mean[c]
+                    room = cal.rh_contact_raw[c] - p
+                    jack *= min(max(room / cal.rh_jack_fade_raw, 0.0), 1.0)
+                    r = ride[i, c] - jack
                     s = min(int(rh_n[c]).bit_length(), cal.rh_ema_shift)
-                    rh_mean[c] = ride[i, c] if rh_n[c] == 0 else (
-                        rh_mean[c] + (ride[i, c] - rh_mean[c]) * 2.0 ** -s)
+                    rh_mean[c] = r if rh_n[c] == 0 else (rh_mean[c] + (r - rh_mean[c]) * 2.0 ** -s)
                     rh_n[c] += 1
             for c in range(4):
                 if clip[i, c]:

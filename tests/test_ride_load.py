@@ -7,6 +7,7 @@ with RIDE_HEIGHT's 0.05 mm per raw count.
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from ecu.calibration_design import GRAVITY_MPS2, VehicleData, design
@@ -100,3 +101,135 @@ def test_the_ride_load_is_only_averaged_while_the_suspension_moves() -> None:
         est.step((rest,) * 4, (rest,) * 4, (True,) * 4, (100,) * 4, (True,) * 4)
     assert est.rh_n_u16 == [0, 0, 0, 0]
     assert est.ride_load_kg(0) == 0
+
+
+# ---- damper jacking ------------------------------------------------------------------
+def _gaussian_jacking_n(sigma_mps: float) -> float:
+    """-E[F(v)], v ~ N(0, sigma), for the thesis table (linear from 0, extrapolated), by
+    adaptive quadrature: independent of the design's fixed-grid sum."""
+    from scipy import integrate
+
+    vt = (0.0, *VD.velocity_mps)
+
+    def force(v: float) -> float:
+        tab = (0.0, *(VD.compression_n if v >= 0 else VD.rebound_n))
+        a = abs(v)
+        i = min(max(next((k for k in range(1, len(vt)) if vt[k] >= a), len(vt) - 1), 1),
+                len(vt) - 1)
+        f = tab[i - 1] + (a - vt[i - 1]) * (tab[i] - tab[i - 1]) / (vt[i] - vt[i - 1])
+        return f if v >= 0 else -f
+
+    pdf = lambda v: np.exp(-0.5 * (v / sigma_mps) ** 2) / (sigma_mps * np.sqrt(2 * np.pi))  # noqa: E731
+    pts = sorted({*vt, *(-x for x in vt)})
+    val, _ = integrate.quad(lambda v: force(v) * pdf(v), -10 * sigma_mps, 10 * sigma_mps,
+                            points=[p for p in pts if abs(p) < 10 * sigma_mps], limit=200)
+    return -val
+
+
+def test_the_jacking_table_is_the_gaussian_mean_damper_force() -> None:
+    """Up to rh_jack_sigma_full the table holds -E[F_nom(v)] (cN) at its breakpoints; then
+    it falls to 0 at rh_jack_sigma_zero and stays there (last slope 0)."""
+    from ecu.calibration_design import MPS_PER_Q8V
+
+    cal = design(VehicleData())
+    v, f, s = cal.rh_jack_v_q8v, cal.rh_jack_force_cn, cal.rh_jack_slope_q24
+    for vq, fc in zip(v[1:-1], f[1:-1], strict=True):
+        assert fc / 100.0 == pytest.approx(_gaussian_jacking_n(vq * MPS_PER_Q8V), abs=0.3)
+    assert f[0] == 0 and f[-1] == 0 and s[-1] == 0
+    assert v[-2] * MPS_PER_Q8V == pytest.approx(VehicleData().rh_jack_sigma_full_mps, rel=1e-6)
+    # rebound is stronger than compression: the damper pulls the corner down, 2.2 mm at
+    # 0.05 m/s on the 28 N/mm front spring
+    assert _gaussian_jacking_n(0.05) / VD.ks_n_per_m[0] == pytest.approx(0.00226, abs=1e-4)
+
+
+def _settled_moving(raw: int, sigma_mps: float, n: int = 2000) -> DamperEstimator:
+    from ecu.calibration_design import MPS_PER_Q8V
+
+    est = DamperEstimator(design(VehicleData()))
+    est.vrel_rms_q8v = [round(sigma_mps / MPS_PER_Q8V)] * 4
+    for _ in range(n):
+        for c in range(4):
+            est._ride(c, raw)
+    return est
+
+
+@pytest.mark.parametrize("sigma_mps", [0.02, 0.05, 0.1, 0.15])
+def test_a_ride_height_while_driving_loses_the_damper_jacking(sigma_mps: float) -> None:
+    """Far from the stop (5 mm of travel) the load is the static load of the travel minus
+    -E[F_nom] / Ks: the same corner load at every velocity spread."""
+    raw = 100
+    est = _settled_moving(raw, sigma_mps)
+    for c in range(4):
+        travel_m = raw * LSB_M - _gaussian_jacking_n(sigma_mps) / VD.ks_n_per_m[c]
+        assert est.ride_load_kg(c) == pytest.approx(_static_load_kg(c, travel_m), abs=1.0)
+        assert est.ride_load_kg(c) < _static_load_kg(c, raw * LSB_M) - 2.0
+
+
+def test_the_jacking_correction_fades_out_towards_the_stop_and_on_rough_roads() -> None:
+    """Mean travel within rh_jack_fade of the contact: the correction scales with the room
+    left (the stop pushes back); at or past the contact, and beyond rh_jack_sigma_zero,
+    none."""
+    vd = VehicleData()
+    cal = design(vd)
+    contact = cal.rh_contact_raw[0]
+    sigma = 0.1
+    full_m = _gaussian_jacking_n(sigma) / VD.ks_n_per_m[0]
+    for room_raw in (cal.rh_jack_fade_raw // 2, cal.rh_jack_fade_raw // 4):
+        # the settled EMA mean x satisfies x = r - jack * (contact - x) / fade
+        jack_raw = full_m / LSB_M
+        r = contact - room_raw + jack_raw * room_raw / cal.rh_jack_fade_raw
+        est = _settled_moving(round(r), sigma, 4000)
+        x = est.rh_acc_s32[0] / 2 ** cal.rh_ema_shift
+        assert x == pytest.approx(contact - room_raw, abs=1.5)
+    est = _settled_moving(contact + 20, sigma)
+    assert est.rh_acc_s32[0] >> cal.rh_ema_shift == contact + 20
+    est = _settled_moving(100, vd.rh_jack_sigma_zero_mps + 0.05)
+    assert est.rh_acc_s32[0] >> cal.rh_ema_shift == 100
+
+
+def test_on_a_plant_drive_the_corrected_ride_load_is_the_true_load() -> None:
+    """Class C at 80 km/h, design loads, an ideal ride sensor: the mean travel while
+    driving exceeds the static travel (0) by the jacking; the ECU's ride load is the design
+    load within 1.5 %, where the uncorrected mean would read 2-5 % heavy."""
+    from dataclasses import replace
+
+    from plant.ride_height import RideHeightSpec
+    from plant.scenario import Scenario
+    from plant.sim import run
+    from tools.evaluation.ecurun import ride_inputs
+
+    r = run(Scenario(road_class="C", speed_kph=80.0, duration_s=100.0, seed=4, sensor="mems",
+                     friction_n=50.0, ride_height_spec=RideHeightSpec.ideal()))
+    body = np.stack([r.body_raw[c] for c in r.corners], 1).tolist()
+    wheel = np.stack([r.wheel_raw[c] for c in r.corners], 1).tolist()
+    rides = ride_inputs(r, len(body))
+    assert rides is not None
+    ride, fresh = rides[0].tolist(), rides[1].tolist()
+    cal = design(VehicleData())
+    flat = replace(cal, rh_jack_force_cn=(0,) * len(cal.rh_jack_force_cn),
+                   rh_jack_slope_q24=(0,) * len(cal.rh_jack_slope_q24))
+    loads = []
+    for c_ in (cal, flat):
+        est = DamperEstimator(c_)
+        for n in range(len(body)):
+            est.step(tuple(body[n]), tuple(wheel[n]), (True,) * 4, tuple(ride[n]),
+                     tuple(fresh[n]))
+        loads.append([est.ride_load_kg(c) / VD.ms_design_kg[c] - 1.0 for c in range(4)])
+    corrected, plain = np.array(loads)
+    assert np.all(np.abs(corrected) < 0.015), corrected
+    assert np.all(plain > 0.02) and np.all(plain < 0.05), plain
+
+
+def test_an_impossible_jacking_table_is_rejected() -> None:
+    from dataclasses import replace
+
+    cal = design(VehicleData())
+    with pytest.raises(ValueError, match="jacking"):
+        replace(cal, rh_jack_slope_q24=(*cal.rh_jack_slope_q24[:-1], 5))
+    with pytest.raises(ValueError, match="jacking"):
+        replace(cal, rh_jack_fade_raw=0)
+    with pytest.raises(ValueError, match="does not join"):
+        replace(cal, rh_jack_force_cn=(*cal.rh_jack_force_cn[:3], 90000,
+                                       *cal.rh_jack_force_cn[4:]))
+    with pytest.raises(ValueError, match="rh_jack_v_q8v"):
+        replace(cal, rh_jack_v_q8v=(1, *cal.rh_jack_v_q8v[1:]))

@@ -111,6 +111,17 @@ class Calibration:
     # ... nor one whose axle partner's ride height differs by more than this (raw; a single
     # faulty sensor), nor one without a settled partner
     rh_lr_max_raw: int
+    # Damper jacking: a ride value is first reduced by the nominal damper's mean force
+    # (cN, rebound-heavy: pulls the corner down) at the current relative-velocity rms,
+    # piecewise linear over rh_jack_v_q8v (Q24 slopes; the table ends flat), through
+    # rh_raw_per_cn_q16 (1 / spring rate, raw counts per cN, Q16), faded linearly to 0
+    # over the last rh_jack_fade_raw of mean travel before rh_contact_raw (stop contacts
+    # push back there)
+    rh_jack_v_q8v: tuple[int, ...]
+    rh_jack_force_cn: tuple[int, ...]
+    rh_jack_slope_q24: tuple[int, ...]
+    rh_raw_per_cn_q16: tuple[int, int, int, int]
+    rh_jack_fade_raw: int
     # Top-mount bush: y = b0 x + b1 x[n-1] + na1 y[n-1] (Q30) on the damper and friction
     # regressors; identity (1 << 30, 0, 0) for a rigid mount.
     bush_b0_q30: int
@@ -144,7 +155,7 @@ class Calibration:
                      "stop_gate_travel_q8x", "ms_floor_kg", "ms_worn_ref_kg", "ms_min_kg",
                      "ms_max_kg", "ms_stiff_min_kg", "ms_worn_ref_stiff_kg",
                      "rh_kg_per_raw_q16", "rh_stop_kg_per_raw_q16", "rh_contact_raw",
-                     "rh_max_raw"):
+                     "rh_max_raw", "rh_raw_per_cn_q16"):
             if len(getattr(self, name)) != N_CORNERS:
                 raise ValueError(f"calibration {name} needs 4 entries (FL FR RL RR)")
         if not 0 < self.ok_q15 < 65536 or not 0 < self.worn_q15 <= self.ok_q15:
@@ -167,6 +178,30 @@ class Calibration:
                 raise ValueError("calibration ride height: need rh_contact_raw and "
                                  "rh_max_raw in -2047..2047 and 0 < rh_kg_per_raw_q16 < "
                                  "2**24 at every corner")
+        nj = len(self.rh_jack_v_q8v)
+        if nj < 2 or self.rh_jack_v_q8v[0] != 0 or any(
+                b <= a for a, b in zip(self.rh_jack_v_q8v, self.rh_jack_v_q8v[1:],
+                                       strict=False)):
+            raise ValueError("calibration rh_jack_v_q8v must start at 0 and increase")
+        if len(self.rh_jack_force_cn) != nj or len(self.rh_jack_slope_q24) != nj:
+            raise ValueError(f"calibration rh_jack_force_cn and rh_jack_slope_q24 need {nj} "
+                             "entries")
+        jv, jf, js = self.rh_jack_v_q8v, self.rh_jack_force_cn, self.rh_jack_slope_q24
+        if any(abs(jf[i] + ((jv[i + 1] - jv[i]) * js[i] >> 24) - jf[i + 1]) > 2
+               for i in range(nj - 1)):
+            raise ValueError("calibration damper jacking: rh_jack_slope_q24 does not join "
+                             "the rh_jack_force_cn breakpoints (within 2 cN)")
+        fmax = max(self.rh_jack_force_cn)
+        if not (self.rh_jack_v_q8v[-1] < 1 << 31 and self.rh_jack_slope_q24[-1] == 0
+                and all(0 <= f < 1 << 20 for f in self.rh_jack_force_cn)
+                and all(abs(s) < 1 << 24 for s in self.rh_jack_slope_q24)
+                and all(0 < r < 1 << 16 for r in self.rh_raw_per_cn_q16)
+                and fmax * max(self.rh_raw_per_cn_q16) < 1024 << 16
+                and 0 < self.rh_jack_fade_raw < 4096):
+            raise ValueError("calibration damper jacking: need breakpoints below 2**31, a "
+                             "flat end (last slope 0), forces 0..2**20 cN, |slopes| < 2**24, "
+                             "0 < rh_raw_per_cn_q16 < 2**16, a correction below 1024 raw "
+                             "counts and 0 < rh_jack_fade_raw < 4096")
         if not 0 < self.rh_lr_max_raw < 4096:
             raise ValueError("calibration rh_lr_max_raw must be 1..4095 raw counts")
         if self.solve_period_ticks < 2 or self.solve_period_ticks % 2:

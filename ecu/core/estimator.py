@@ -159,6 +159,7 @@ class DamperEstimator:
         self._period_recip_q23 = div_sat(1, cal.solve_period_ticks, 23, 32)
         self._conf_data_q30 = div_sat(1, max(1, cal.conf_ticks_full), 30, 32)
         self._conf_spread_q30 = div_sat(1, max(1, cal.conf_spread_ref_q15), 30, 32)
+        self._fade_recip_q16 = div_sat(1, cal.rh_jack_fade_raw, 16, 32)
         self._tri_i = [i for i in range(N_REGRESSORS) for _ in range(i, N_REGRESSORS)]
         self._tri_j = [j for i in range(N_REGRESSORS) for j in range(i, N_REGRESSORS)]
 
@@ -341,10 +342,31 @@ class DamperEstimator:
 
     def _ride(self, c: int, r_s12: int) -> None:
         """Ride-height EMA, 2**-rh_ema_shift per value after a fast start (1/2, 1/4, ...
-        while few values are in), held as mean * 2**rh_ema_shift (|mean| < 2**11)."""
-        k = self.cal.rh_ema_shift
+        while few values are in), held as mean * 2**rh_ema_shift (|mean| < 2**12). Each
+        value first loses the damper jacking at the current relative-velocity rms: the
+        mean extra compression that the rebound-heavy nominal damper pulls the corner down
+        by while driving (a table of its mean force in cN, per corner to raw counts),
+        faded out towards the bumpstop contact."""
+        cal = self.cal
+        k = cal.rh_ema_shift
         n = self.rh_n_u16[c]
-        x = r_s12 << k
+        sv = self.vrel_rms_q8v[c]
+        jv = cal.rh_jack_v_q8v
+        j = 1
+        while j < len(jv) and jv[j] <= sv:
+            j += 1
+        j -= 1
+        f_cn = cal.rh_jack_force_cn[j] + ((sv - jv[j]) * cal.rh_jack_slope_q24[j] >> 24)
+        jack_raw = (f_cn * cal.rh_raw_per_cn_q16[c] + (1 << 15)) >> 16
+        # Near the stop its contacts push back: the correction fades out over the last
+        # rh_jack_fade_raw of mean travel before rh_contact_raw.
+        p = r_s12 if n == 0 else (self.rh_acc_s32[c] + (1 << (k - 1))) >> k
+        room = cal.rh_contact_raw[c] - p
+        if room <= 0:
+            jack_raw = 0
+        elif room < cal.rh_jack_fade_raw:
+            jack_raw = (jack_raw * room * self._fade_recip_q16 + (1 << 15)) >> 16
+        x = (r_s12 - jack_raw) << k
         if n == 0:
             acc = x
         else:
