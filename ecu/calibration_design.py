@@ -91,7 +91,7 @@ class VehicleData:
     # Damper jacking (docs/estimator.md, Ride height): rebound is stronger than
     # compression, so while driving the mean damper force pulls the corner down by
     # -E[F_nom(v)] / Ks, v ~ N(0, sigma), sigma the relative-velocity rms the ECU measures:
-    # 1-7 mm up to 0.15 m/s, up to 4 % of the load. Tabulated at these sigmas up to
+    # 1-7 mm up to 0.15 m/s, up to 3.5 % of the load. Tabulated at these sigmas up to
     # rh_jack_sigma_full_mps; from there linearly to 0 at rh_jack_sigma_zero_mps and 0
     # beyond (rough roads: stop contacts and top-out push back; on the plant the mean shift
     # of corners far from the stop follows the expectation within 0.5 mm up to 0.15 m/s
