@@ -137,9 +137,12 @@ def test_the_jacking_table_is_the_gaussian_mean_damper_force() -> None:
         assert fc / 100.0 == pytest.approx(_gaussian_jacking_n(vq * MPS_PER_Q8V), abs=0.3)
     assert f[0] == 0 and f[-1] == 0 and s[-1] == 0
     assert v[-2] * MPS_PER_Q8V == pytest.approx(VehicleData().rh_jack_sigma_full_mps, rel=1e-6)
-    # rebound is stronger than compression: the damper pulls the corner down, 2.2 mm at
-    # 0.05 m/s on the 28 N/mm front spring
-    assert _gaussian_jacking_n(0.05) / VD.ks_n_per_m[0] == pytest.approx(0.00226, abs=1e-4)
+    # Analytic at small sigma (all but 6e-7 of the velocities within the first, linear
+    # segment: slopes c_c = 284 / 0.05, c_r = 421 / 0.05): J = (c_r - c_c) sigma / sqrt(2 pi).
+    # Rebound is stronger than compression, so the damper pulls the corner down.
+    sigma = v[1] * MPS_PER_Q8V
+    c_c, c_r = VD.compression_n[0] / VD.velocity_mps[0], VD.rebound_n[0] / VD.velocity_mps[0]
+    assert f[1] / 100.0 == pytest.approx((c_r - c_c) * sigma / np.sqrt(2 * np.pi), abs=0.02)
 
 
 def _settled_moving(raw: int, sigma_mps: float, n: int = 2000) -> DamperEstimator:
