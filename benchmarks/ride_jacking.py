@@ -27,9 +27,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from dbc import CORNERS  # noqa: E402
 from tools.evaluation.campaign import RunSpec, ecu_view, suite_runs  # noqa: E402
 
-CORNERS = ("FL", "FR", "RL", "RR")
 SIGMA_EDGES_MPS = (0.004, 0.05, 0.10, 0.15, 0.20, 0.30, 0.40, 0.60, 1.2)
 STATIC_EDGES_MM = (-30.0, 10.0, 15.0, 20.0, 24.0, 27.0)
 
@@ -39,6 +39,7 @@ def windows(spec: RunSpec, window_s: float) -> list[tuple[float, float, float, f
     from ecu.batch import BatchEcu
     from ecu.calibration_design import VehicleData, jacking_force_n
     from plant.batch import run_batch
+    from plant.params import BumpstopParams
     from tools.evaluation.ecurun import default_core
     from tools.evaluation.metrics import stop_clearance_mm
 
@@ -50,11 +51,12 @@ def windows(spec: RunSpec, window_s: float) -> list[tuple[float, float, float, f
     out = BatchEcu.from_core(default_core()).run(body, wheel, None, cycle_start_after=(0,))
     vd = VehicleData()
     d = spec.as_dict()
+    contact_mm = 1e3 * BumpstopParams().free_travel_m
     w = int(window_s * 200)
     rows = []
     for c, name in enumerate(CORNERS):
         travel_mm = np.asarray(view.ride_raw[name.lower()], float) * vd.ride_height_lsb_m * 1e3
-        static_mm = 27.0 - stop_clearance_mm(d, name)
+        static_mm = contact_mm - stop_clearance_mm(d, name)
         for k0 in range(60 * 200, len(travel_mm) - w + 1, w):
             sigma = float(out.vrel_rms_q6_mmps[k0:k0 + w, c].mean()) / 64000.0
             if sigma < vd.vrel_min_mps:

@@ -469,7 +469,7 @@ def _ride_nb(c4, c, r, k, cal_rem, nj, fade, fade_recip):
     j -= 1
     f_cn = cal_rem[16, j] + (((sv - cal_rem[15, j]) * cal_rem[17, j]) >> 24)
     jack = (f_cn * cal_rem[18, c] + (1 << 15)) >> 16
-    p = r if n == 0 else (c4[16, c] + (1 << (k - 1))) >> k
+    p = r if n == 0 else _rsr(c4[16, c], k)
     room = cal_rem[13, c] - p
     if room <= 0:
         jack = 0
@@ -498,8 +498,8 @@ def _ride_load_nb(c4, c, cs, cal_rem):
     if c4[17, c] < cs[31] or c4[17, p] < cs[31]:
         return 0
     k = cs[32]
-    x = (c4[16, c] + (1 << (k - 1))) >> k
-    dx = x - ((c4[16, p] + (1 << (k - 1))) >> k)
+    x = _rsr(c4[16, c], k)
+    dx = x - _rsr(c4[16, p], k)
     if x >= cal_rem[14, c] or dx > cs[36] or -dx > cs[36]:
         return 0
     m = cal_rem[7, c] + ((x * cal_rem[11, c] + (1 << 15)) >> 16)

@@ -144,10 +144,7 @@ class Calibration:
                 raise ValueError(f"calibration {name} must be 1..20, got {s}")
         if self.vel_shift_start > self.vel_shift_final:
             raise ValueError("calibration vel_shift_start must not exceed vel_shift_final")
-        n = len(self.rem_v_q8v)
-        if n < 2 or self.rem_v_q8v[0] != 0 or any(
-                b <= a for a, b in zip(self.rem_v_q8v, self.rem_v_q8v[1:], strict=False)):
-            raise ValueError("calibration rem_v_q8v must start at 0 and increase")
+        n = self._breakpoints("rem_v_q8v")
         for name in ("rem_comp_q8v", "rem_reb_q8v", "rem_slope_comp_q16", "rem_slope_reb_q16"):
             if len(getattr(self, name)) != n:
                 raise ValueError(f"calibration {name} needs {n} entries")
@@ -178,11 +175,7 @@ class Calibration:
                 raise ValueError("calibration ride height: need rh_contact_raw and "
                                  "rh_max_raw in -2047..2047 and 0 < rh_kg_per_raw_q16 < "
                                  "2**24 at every corner")
-        nj = len(self.rh_jack_v_q8v)
-        if nj < 2 or self.rh_jack_v_q8v[0] != 0 or any(
-                b <= a for a, b in zip(self.rh_jack_v_q8v, self.rh_jack_v_q8v[1:],
-                                       strict=False)):
-            raise ValueError("calibration rh_jack_v_q8v must start at 0 and increase")
+        nj = self._breakpoints("rh_jack_v_q8v")
         if len(self.rh_jack_force_cn) != nj or len(self.rh_jack_slope_q24) != nj:
             raise ValueError(f"calibration rh_jack_force_cn and rh_jack_slope_q24 need {nj} "
                              "entries")
@@ -224,3 +217,10 @@ class Calibration:
                                      strict=True)):
             raise ValueError("calibration needs ms_worn_ref_stiff_kg >= ms_worn_ref_kg at "
                              "every corner")
+
+    def _breakpoints(self, name: str) -> int:
+        """The number of breakpoints of table ``name``; raises unless >= 2, from 0, rising."""
+        v = getattr(self, name)
+        if len(v) < 2 or v[0] != 0 or any(b <= a for a, b in zip(v, v[1:], strict=False)):
+            raise ValueError(f"calibration {name} must start at 0 and increase")
+        return len(v)

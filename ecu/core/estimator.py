@@ -360,7 +360,7 @@ class DamperEstimator:
         jack_raw = (f_cn * cal.rh_raw_per_cn_q16[c] + (1 << 15)) >> 16
         # Near the stop its contacts push back: the correction fades out over the last
         # rh_jack_fade_raw of mean travel before rh_contact_raw.
-        p = r_s12 if n == 0 else (self.rh_acc_s32[c] + (1 << (k - 1))) >> k
+        p = r_s12 if n == 0 else self._rh_mean_raw(c)
         room = cal.rh_contact_raw[c] - p
         if room <= 0:
             jack_raw = 0
@@ -379,6 +379,10 @@ class DamperEstimator:
         if n < 0xFFFF:
             self.rh_n_u16[c] = n + 1
 
+    def _rh_mean_raw(self, c: int) -> int:
+        """The ride-height mean (raw counts, rounded) of corner ``c``."""
+        return rshift_round(self.rh_acc_s32[c], self.cal.rh_ema_shift)
+
     def ride_load_kg(self, c: int) -> int:
         """The corner load the ride height gives through the nominal static curve (spring,
         plus the soft bumpstop stage beyond rh_contact_raw), or 0 when it is not usable (too
@@ -388,9 +392,8 @@ class DamperEstimator:
         p = c ^ 1  # the axle partner
         if self.rh_n_u16[c] < cal.rh_min_samples or self.rh_n_u16[p] < cal.rh_min_samples:
             return 0
-        k = cal.rh_ema_shift
-        x = (self.rh_acc_s32[c] + (1 << (k - 1))) >> k
-        dx = x - ((self.rh_acc_s32[p] + (1 << (k - 1))) >> k)
+        x = self._rh_mean_raw(c)
+        dx = x - self._rh_mean_raw(p)
         if x >= cal.rh_max_raw[c] or dx > cal.rh_lr_max_raw or -dx > cal.rh_lr_max_raw:
             return 0
         m = cal.ms_design_kg[c] + ((x * cal.rh_kg_per_raw_q16[c] + (1 << 15)) >> 16)
