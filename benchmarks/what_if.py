@@ -18,6 +18,17 @@ variant and prints the report's targets for each:
 - `no-extra-noise`: the runs without the campaign's extra accelerometer noise (the MEMS
   model's own noise stays): what removing the noise bias of the displacement regressor
   could be worth at most.
+
+The last three keep the ride-height sensors (compare them with `calibrated`) and change
+the car, not the ECU:
+
+- `trimmed-sensors`: every accelerometer's sensitivity trimmed (plant sensor
+  `mems-trimmed`: scale error 0 instead of +-2 %, bias and noise as drawn). A body and a
+  wheel sensor of different sensitivity put a share of the wheel's own acceleration into
+  the relative acceleration, so into the displacement regressor: what an end-of-line
+  sensitivity trim would be worth.
+- `no-friction`: the runs without strut friction (`friction_n` = 0).
+- `trimmed-no-friction`: both.
 """
 
 from __future__ import annotations
@@ -35,11 +46,20 @@ from tools.evaluation import metrics, report  # noqa: E402
 from tools.evaluation.campaign import RunSpec, run_one, suite_runs  # noqa: E402
 from tools.evaluation.ecurun import load_calibration  # noqa: E402
 
-VARIANTS = ("calibrated", "no-ride-height", "true-load", "true-load-any", "no-extra-noise")
+VARIANTS = ("calibrated", "no-ride-height", "true-load", "true-load-any", "no-extra-noise",
+            "trimmed-sensors", "no-friction", "trimmed-no-friction")
+_CAR_CHANGES: dict[str, dict[str, Any]] = {
+    "trimmed-sensors": {"sensor": "mems-trimmed"},
+    "no-friction": {"friction_n": 0.0},
+    "trimmed-no-friction": {"sensor": "mems-trimmed", "friction_n": 0.0},
+}
 
 
 def _one(args: tuple[RunSpec, str, str, Any]) -> dict[str, Any]:
     spec, suite, variant, cal = args
+    if variant in _CAR_CHANGES:
+        return run_one(dataclasses.replace(spec, **_CAR_CHANGES[variant]), suite,
+                       calibration=cal)
     if variant != "calibrated":
         spec = dataclasses.replace(spec, ride_height=False)
     if variant == "no-extra-noise":
@@ -82,7 +102,7 @@ def main(argv: list[str] | None = None) -> int:
             t = rep["targets"]
             env = next(iter(rep["detection_by_load_envelope"].values()))
             d = rep["detection_target"]
-            print(f"  {v:15s} false DTCs {t['zero_false_service']['value']}, detection "
+            print(f"  {v:19s} false DTCs {t['zero_false_service']['value']}, detection "
                   f"{d['detected']}/{d['corners']} = {d['probability']}, in the envelope "
                   f"{env['detected']}/{env['corners']} = {env['probability']}, median "
                   f"{d['distance_p50_km']} km, valid-error p95 {t['valid_error_p95']['value']}")

@@ -126,7 +126,8 @@ class VehicleParams:
 
 @dataclass(frozen=True)
 class FrictionParams:
-    """Strut Coulomb friction, smoothed: F = force_n * tanh(v / smoothing_mps)."""
+    """Strut Coulomb friction, smoothed: F = force_n * v / sqrt(v**2 + smoothing_mps**2)
+    (tanh-like: slope force_n / smoothing_mps at rest, limits +-force_n)."""
 
     force_n: float = 50.0
     smoothing_mps: float = 0.005

@@ -20,7 +20,7 @@ from plant.road import ISO8608_GD_N0_M3, RoadTrack
 
 CORNERS: tuple[str, ...] = ("fl", "fr", "rl", "rr")
 MODELS = ("full", "quarter")
-SENSORS = ("ideal", "mems")
+SENSORS = ("ideal", "mems", "mems-trimmed")
 EVENT_KINDS = ("pothole", "bump")
 ROAD_FLAT = "flat"  # no roughness at all (tests, drop tests)
 BUS_RATE_HZ = 200
@@ -184,7 +184,7 @@ class Scenario:
                 math.isfinite(self.damper_linear_ns_per_m) and self.damper_linear_ns_per_m > 0):
             raise ValueError(f"linear damper must be > 0 Ns/m, got {self.damper_linear_ns_per_m}")
         if self.sensor not in SENSORS:
-            raise ValueError(f"unknown sensor {self.sensor!r} (known: ideal, mems)")
+            raise ValueError(f"unknown sensor {self.sensor!r} (known: {', '.join(SENSORS)})")
         if self.load_kg is not None:
             design = (self.front.ms_kg, self.front.ms_kg, self.rear.ms_kg, self.rear.ms_kg)
             raw = self.load_kg

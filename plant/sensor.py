@@ -111,19 +111,22 @@ class AccelSpec:
         return cls(0.0, 0.0, 0.0, internal_rate_hz=None, antialias_cutoff_hz=None)
 
     @classmethod
-    def mems(cls, rng: np.random.Generator | None = None) -> AccelSpec:
+    def mems(cls, rng: np.random.Generator | None = None,
+             scale_trimmed: bool = False) -> AccelSpec:
         """A typical +-16 g MEMS part: 180 ug/sqrt(Hz), 1 kHz ADC, 6th-order 40 Hz low-pass.
 
         Without rng: fixed bias MEMS_BIAS_MPS2 and scale error MEMS_SCALE_ERROR. With rng:
         this part's bias and scale error drawn uniformly within +-MEMS_BIAS_TOL_MPS2 and
-        +-MEMS_SCALE_TOL (one draw of each, in that order).
+        +-MEMS_SCALE_TOL (one draw of each, in that order). `scale_trimmed`: the part's
+        sensitivity was trimmed at end of line, so its scale error is 0; the draws are the
+        same, so its bias and noise equal those of the untrimmed part.
         """
         if rng is None:
             bias, scale = MEMS_BIAS_MPS2, MEMS_SCALE_ERROR
         else:
             bias = float(rng.uniform(-MEMS_BIAS_TOL_MPS2, MEMS_BIAS_TOL_MPS2))
             scale = float(rng.uniform(-MEMS_SCALE_TOL, MEMS_SCALE_TOL))
-        return cls(MEMS_NOISE_DENSITY_UG_PER_RTHZ, bias, scale)
+        return cls(MEMS_NOISE_DENSITY_UG_PER_RTHZ, bias, 0.0 if scale_trimmed else scale)
 
     def to_params(self) -> dict[str, float | int | None]:
         """JSON-able parameters."""

@@ -177,7 +177,8 @@ class Simulator:
             for k, where in enumerate(("body", "wheel")):
                 key = [sc.seed, 0x5E45, CORNERS.index(c), k]
                 spec = (AccelSpec.ideal() if sc.sensor == "ideal"
-                        else AccelSpec.mems(np.random.default_rng(key + [0])))
+                        else AccelSpec.mems(np.random.default_rng(key + [0]),
+                                            scale_trimmed=sc.sensor == "mems-trimmed"))
                 self.sensor_specs[f"{where}_{c}"] = spec.to_params()
                 pair.append(Accelerometer(spec, BUS_RATE_HZ, np.random.default_rng(key + [1])))
             self.sensors[c] = (pair[0], pair[1])

@@ -106,6 +106,35 @@ def test_fixed_mems_spec_values() -> None:
     assert len(drawn) == 5
 
 
+def test_trimmed_mems_part_has_no_scale_error_and_the_same_bias() -> None:
+    for seed in range(5):
+        part = AccelSpec.mems(np.random.default_rng(seed))
+        trimmed = AccelSpec.mems(np.random.default_rng(seed), scale_trimmed=True)
+        assert part.scale_error != 0.0 and trimmed.scale_error == 0.0
+        assert trimmed == dataclasses.replace(part, scale_error=0.0)
+    # At rest the trimmed part reads exactly g + its bias; the untrimmed one g (1 + e) + bias.
+    spec = dataclasses.replace(AccelSpec.mems(np.random.default_rng(3), scale_trimmed=True),
+                               noise_density_ug_per_rthz=0.0)
+    raw = Accelerometer(spec, OUT_HZ, np.random.default_rng(0)).read(
+        np.full(2 * IN_HZ, G_MPS2), IN_HZ)
+    expected_counts = (G_MPS2 + spec.bias_mps2) / G_MPS2 * 2048
+    assert np.abs(raw[OUT_HZ:] - expected_counts).max() <= 1.0
+
+
+def test_trimmed_sensor_scenario_changes_only_the_scale_errors() -> None:
+    from plant.scenario import Scenario
+    from plant.sim import Simulator
+
+    specs = {kind: Simulator(Scenario(seed=11, duration_s=1.0, sensor=kind)).sensor_specs
+             for kind in ("mems", "mems-trimmed")}
+    assert specs["mems"].keys() == specs["mems-trimmed"].keys()
+    for name, part in specs["mems"].items():
+        assert part["scale_error"] != 0.0
+        assert specs["mems-trimmed"][name] == {**part, "scale_error": 0.0}
+    with pytest.raises(ValueError, match="mems-trimmed"):
+        Scenario(sensor="mems-trimed")
+
+
 @pytest.mark.parametrize("tone_hz", [105.0, 150.0, 330.0, 990.0])
 def test_antialias_attenuates_above_output_nyquist(tone_hz: float) -> None:
     amp_mps2 = 4.0 * G_MPS2

@@ -32,7 +32,9 @@ def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
                    help="linear damper of C Ns/m instead of the tables (validation)")
     p.add_argument("--no-bumpstop", action="store_true", help="no bumpstop (validation)")
     p.add_argument("--sensor", default="mems",
-                   help="mems (default: noise, bias, range, anti-alias) or ideal (validation)")
+                   help="mems (default: noise, bias, scale error, range, anti-alias), "
+                        "mems-trimmed (the same parts with their sensitivity trimmed: no scale "
+                        "error) or ideal (validation)")
     p.add_argument("--load-kg", metavar="KG",
                    help="sprung mass per corner: '600', 'F=600,R=500' or 'FL=610,...'")
     p.add_argument("--friction-n", type=float, default=50.0,
