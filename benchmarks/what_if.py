@@ -106,6 +106,9 @@ def main(argv: list[str] | None = None) -> int:
                   f"{d['detected']}/{d['corners']} = {d['probability']}, in the envelope "
                   f"{env['detected']}/{env['corners']} = {env['probability']}, median "
                   f"{d['distance_p50_km']} km, valid-error p95 {t['valid_error_p95']['value']}")
+            by_stop = rep["error_by_stop_clearance"]
+            print("    p95 by static clearance to the bumpstop: " + ", ".join(
+                f"{g} {b['samples_p95']}" for g, b in by_stop.items()))
     return 0
 
 
