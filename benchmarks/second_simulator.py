@@ -2,7 +2,7 @@
 
     python benchmarks/second_simulator.py [--stress [--heavy]] [--seed-offset N] [--jobs 2]
                                           [--max-s 600] [--calibration JSON] [--out FILE.json]
-                                          [--ride-height]
+                                          [--ride-height] [--scale-tol T]
 
 Every class A-D at 30, 60, 100 and 130 km/h, front loads 500, 566 and 640 kg (rears at the
 same fraction of their 480 kg design load), strut friction 0, 80 or 150 N (cycled), damper
@@ -16,6 +16,10 @@ the batch ECU (bit-identical to the live one); the metrics are the evaluation ca
 simulator's own suspension travel by a sensor model written for this script (not the
 plant's): a zero offset uniform in +-1 mm per corner, 0.1 mm rms white noise, 0.05 mm
 steps, 12-bit saturation, sampled every 4th tick and fresh on the next (as the live node).
+
+`--scale-tol T`: every body and wheel accelerometer gets a sensitivity error drawn
+uniformly in +-T (seeded per run and corner; 0.02 is the plant's MEMS tolerance). Without
+it the second simulator's sensors have none.
 """
 
 from __future__ import annotations
@@ -94,16 +98,27 @@ class _WithRide:
     ride_raw: dict[str, np.ndarray]
 
 
+def scale_errors(seed: int, tol: float) -> dict[str, dict[str, float]]:
+    """Per corner the body and wheel sensitivity errors, uniform in +-tol (0 if tol = 0)."""
+    out = {}
+    for k, c in enumerate(CORNERS):
+        e = np.random.default_rng([seed, 0x5CA1E, k]).uniform(-tol, tol, 2) if tol else (0, 0)
+        out[c] = {"body_scale_error": float(e[0]), "wheel_scale_error": float(e[1])}
+    return out
+
+
 def one(run: dict[str, Any], calibration: Path | None = None,
         ride_height: bool = False) -> dict[str, Any]:
     drive = second_sim.Drive(road_class=run["road_class"], speed_kph=run["speed_kph"],
                              duration_s=run["duration_s"], seed=run["seed"])
     rear_load = run["load_front_kg"] * second_sim.REAR_MS_DESIGN_KG / second_sim.MS_DESIGN_KG
+    scales = scale_errors(run["seed"], run.get("scale_tol", 0.0))
     corners = {
         c: (second_sim.Corner(health=h, load_kg=run["load_front_kg"],
-                              friction_n=run["friction_n"])
+                              friction_n=run["friction_n"], **scales[c])
             if c[0] == "f" else
-            second_sim.rear_corner(health=h, load_kg=rear_load, friction_n=run["friction_n"]))
+            second_sim.rear_corner(health=h, load_kg=rear_load, friction_n=run["friction_n"],
+                                   **scales[c]))
         for c, h in run["health"].items()
     }
     sig = second_sim.simulate_drive(drive, corners)
@@ -162,12 +177,17 @@ def main() -> int:
                         help="with --stress: fronts 660-700 kg, on their bumpstops")
     parser.add_argument("--ride-height", action="store_true",
                         help="the ECU also gets ride heights (see the module docstring)")
+    parser.add_argument("--scale-tol", type=float, default=0.0, metavar="T",
+                        help="accelerometer sensitivity errors uniform in +-T (default 0)")
     args = parser.parse_args()
     if args.heavy and not args.stress:
         parser.error("--heavy needs --stress")
+    if not 0.0 <= args.scale_tol < 0.5:
+        parser.error(f"--scale-tol must be in [0, 0.5), got {args.scale_tol:g}")
     t0 = time.perf_counter()
     with ProcessPoolExecutor(args.jobs) as pool:
-        grid = runs(args.max_s, args.stress, args.seed_offset, args.heavy)
+        grid = [{**r, "scale_tol": args.scale_tol}
+                for r in runs(args.max_s, args.stress, args.seed_offset, args.heavy)]
         results = list(pool.map(one, grid, [args.calibration] * len(grid),
                                 [args.ride_height] * len(grid)))
     s = summary(results)

@@ -13,8 +13,9 @@ ECU can be checked on data its own plant did not make:
   assumes 5 mm/s); the thesis's two-stage jounce bumper (contact at 27 mm compression
   from the design position, soft to 70 mm, hard beyond) and a rebound stop at 80 mm; a
   tyre that can lift off; a rigid top mount;
-- sensors: specific force (+9.81 m/s^2 at rest), a constant bias, white noise, a 2-pole
-  150 Hz Butterworth low-pass, output at 500 Hz (so `shockbench import-csv` resamples).
+- sensors: specific force (+9.81 m/s^2 at rest), a sensitivity error (0 unless given), a
+  constant bias, white noise, a 2-pole 150 Hz Butterworth low-pass, output at 500 Hz (so
+  `shockbench import-csv` resamples).
 
 Load is honoured physically: the spring carries the design load (front 566 kg) at the design
 position, so another load settles lower or higher, closer to or further from the stop (the
@@ -69,6 +70,8 @@ class Corner:
     body_bias_mps2: float = 0.15
     wheel_bias_mps2: float = -0.10
     noise_rms_mps2: float = 0.03
+    body_scale_error: float = 0.0  # reading = (1 + scale error) * specific force + bias
+    wheel_scale_error: float = 0.0
 
 
 def rear_corner(health: float = 1.0, load_kg: float = REAR_MS_DESIGN_KG,
@@ -229,9 +232,10 @@ def simulate_corner(corner: Corner, drive: Drive, seed: int) -> dict[str, np.nda
     sos = signal.butter(2, 150.0, fs=SIM_RATE_HZ, output="sos")
     step = SIM_RATE_HZ // OUT_RATE_HZ
     out = {"road_m": road[n_settle::step], "travel_m": travel[n_settle::step]}
-    for name, acc, bias in (("body", acc_b, corner.body_bias_mps2),
-                            ("wheel", acc_w, corner.wheel_bias_mps2)):
-        reading = signal.sosfilt(sos, acc + G_MPS2)[n_settle::step]
+    for name, acc, bias, scale in (
+            ("body", acc_b, corner.body_bias_mps2, corner.body_scale_error),
+            ("wheel", acc_w, corner.wheel_bias_mps2, corner.wheel_scale_error)):
+        reading = (1.0 + scale) * signal.sosfilt(sos, acc + G_MPS2)[n_settle::step]
         reading = reading + bias + corner.noise_rms_mps2 * rng.standard_normal(reading.size)
         out[name] = reading
     return out

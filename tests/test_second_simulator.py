@@ -61,6 +61,22 @@ def test_accelerometers_read_specific_force_plus_bias() -> None:
     assert sig["wheel"].mean() == pytest.approx(9.80665 - 0.10, abs=0.02)
 
 
+def test_a_sensitivity_error_scales_the_reading_before_the_bias() -> None:
+    """The same drive and noise draws with +2 % / -1.5 % sensitivity: each reading minus its
+    bias is exactly (1 + e) times the error-free one's."""
+    drive = second_sim.Drive(duration_s=20.0)
+    base = second_sim.Corner(noise_rms_mps2=0.0)
+    off = second_sim.simulate_corner(base, drive, seed=5)
+    scaled = second_sim.simulate_corner(
+        second_sim.Corner(noise_rms_mps2=0.0, body_scale_error=0.02, wheel_scale_error=-0.015),
+        drive, seed=5)
+    for name, bias, e in (("body", base.body_bias_mps2, 0.02),
+                          ("wheel", base.wheel_bias_mps2, -0.015)):
+        np.testing.assert_allclose(scaled[name] - bias, (1 + e) * (off[name] - bias),
+                                   rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(scaled["travel_m"], off["travel_m"])
+
+
 def _shockbench(*argv: str) -> subprocess.CompletedProcess[str]:
     proc = subprocess.run([*SHOCKBENCH_CMD, *argv], cwd=REPO, capture_output=True, text=True,
                           timeout=300)
