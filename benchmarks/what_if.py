@@ -24,9 +24,9 @@ the car, not the ECU:
 
 - `trimmed-sensors`: every accelerometer's sensitivity trimmed (plant sensor
   `mems-trimmed`: scale error 0 instead of +-2 %, bias and noise as drawn). A body and a
-  wheel sensor of different sensitivity put a share of the wheel's own acceleration into
-  the relative acceleration, so into the displacement regressor: what an end-of-line
-  sensitivity trim would be worth.
+  wheel sensor whose sensitivities differ by d read the relative acceleration as
+  (1 + e_wheel) a_rel + d a_body, so a share of the body's own motion enters the
+  displacement regressor: what an end-of-line sensitivity trim would be worth.
 - `no-friction`: the runs without strut friction (`friction_n` = 0).
 - `trimmed-no-friction`: both.
 """
