@@ -46,13 +46,13 @@ from tools.evaluation import metrics, report  # noqa: E402
 from tools.evaluation.campaign import RunSpec, run_one, suite_runs  # noqa: E402
 from tools.evaluation.ecurun import load_calibration  # noqa: E402
 
-VARIANTS = ("calibrated", "no-ride-height", "true-load", "true-load-any", "no-extra-noise",
-            "trimmed-sensors", "no-friction", "trimmed-no-friction")
 _CAR_CHANGES: dict[str, dict[str, Any]] = {
     "trimmed-sensors": {"sensor": "mems-trimmed"},
     "no-friction": {"friction_n": 0.0},
     "trimmed-no-friction": {"sensor": "mems-trimmed", "friction_n": 0.0},
 }
+VARIANTS = ("calibrated", "no-ride-height", "true-load", "true-load-any", "no-extra-noise",
+            *_CAR_CHANGES)
 
 
 def _one(args: tuple[RunSpec, str, str, Any]) -> dict[str, Any]:

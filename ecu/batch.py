@@ -1023,6 +1023,7 @@ class BatchEcu:
                             pp.stuck_ticks, pp.sat_level_q4_11, pp.level_window_log2,
                             pp.level_tol_q4_11, pp.clip_min_q4_11,
                             pp.level_max_clipped_log2], dtype=np.int64)
+        nj = len(cal.rh_jack_v_q8v)
         self.ci = np.array([
             cal.bp_shift, cal.in_shift, shift, cal.vel_shift_final, cal.vel_gear_ticks,
             cal.reg_shift_x, cal.reg_shift_d, cal.reg_shift_f, cal.reg_shift_a, cal.reg_limit,
@@ -1033,10 +1034,8 @@ class BatchEcu:
             cal.rough_ticks_hold, cal.rough_stop_frac_q15,
             1 if core.dtc.config.damper_requires_sensor_tests_complete else 0, nrem,
             1 if python_solve else 0, cal.flat_clip_min_raw, cal.rough_worn_stop_frac_q15,
-            cal.worn_rough_q15, len(cal.rh_jack_v_q8v), cal.rh_jack_fade_raw,
-            est._fade_recip_q16],
+            cal.worn_rough_q15, nj, cal.rh_jack_fade_raw, est._fade_recip_q16],
             dtype=np.int64)
-        nj = len(cal.rh_jack_v_q8v)
         rem = np.zeros((19, max(nrem, 4, nj)), dtype=np.int64)
         rem[0, :nrem] = cal.rem_v_q8v
         rem[1, :nrem] = cal.rem_comp_q8v
