@@ -94,14 +94,14 @@ STATE_WORDS: dict[str, int] = {
     "valid_ticks": 4,
     "rough_hold": 2, "stop_ticks": 2, "stop_frac_q15": 2, "health_q15": 2, "h_ema_q15": 2,
     "hw_ema_q15": 2, "spread_q15": 2, "n_est": 2, "ms_est_kg": 2, "ms_gate_kg": 2,
-    "rh_acc_s32": 4, "rh_n_u16": 2,
+    "rh_acc_s32": 4, "rh_n_u16": 2, "rh_held_s16": 2, "bp_h": 4,
     "conf_halfpct": 1, "vrel_rms_q8v": 4, "verdict": 1, "state": 1, "ticks": 4, "vshift": 1,
 }
 UNSIGNED = {"health_q15", "h_ema_q15", "hw_ema_q15", "rh_n_u16", "conf_halfpct", "verdict",
             "state", "ticks", "vshift", "n_acc",
             "holdoff", "valid_ticks", "rough_hold", "stop_ticks", "n_est", "ms_est_kg",
             "ms_gate_kg", "vrel_rms_q8v"}
-BIQUADS = ("lp_x", "lp_r", "lp_f", "lp_y")
+BIQUADS = ("lp_x", "lp_r", "lp_f", "lp_y", "lp_h")
 
 
 def _flatten(v: Any) -> list[int]:
@@ -149,8 +149,11 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--seconds", type=float, default=60.0, help="simulated drive (s)")
     args = ap.parse_args(argv)
     cal = load_calibration()
+    # 650 kg fronts and 560 kg rears rest on their bumpstops, so every corner takes the
+    # bumpstop-hinge path (the costlier branch of the sample path)
     r = run(Scenario(road_class="C", speed_kph=60.0, duration_s=args.seconds, seed=1,
-                     sensor="mems", health=(0.7, 1.0, 1.0, 0.9)))
+                     sensor="mems", health=(0.7, 1.0, 1.0, 0.9),
+                     load_kg=(650.0, 650.0, 560.0, 560.0)))
     body = np.stack([r.body_raw[c] for c in r.corners], 1).tolist()
     wheel = np.stack([r.wheel_raw[c] for c in r.corners], 1).tolist()
     n = len(body)

@@ -637,11 +637,16 @@ def _kernel(k, phase, t_end, body_in, wheel_in, ok_in, ride_in, fresh_in,
     nj = ci[33]
     jack_fade = ci[34]
     jack_fade_recip = ci[35]
+    hinge_near = ci[36]
+    hinge_q8x = ci[37]
+    rh_min_n = cs[31]
+    rh_shift = cs[32]
     phi = np.empty(10, np.int64)
     # cnt2 rows: n_acc, holdoff, valid_ticks; cnt4 rows: rough_hold, stop_ticks, stop_frac,
     # health, h_ema, hw_ema, spread, n_est, ms_est, ms_gate, conf, vrel_rms, verdict, state,
-    # last_body, last_wheel, rh_acc, rh_n; sc: ticks, vshift
-    # xs: scratch per corner rows: body, wheel, gate, stop, xr, dr, fr, ar
+    # last_body, last_wheel, rh_acc, rh_n, rh_held; sc: ticks, vshift
+    # xs: scratch per corner rows: body, wheel, gate, stop, xr, dr, fr, ar; row 8 per axle:
+    # the band-passed bumpstop hinge. bpy / lpy rows 0-1: axle body accel, 2-3: axle hinge
     while k < t_end:
         if phase == 0:
             # ---- EcuCore.step: hold the last valid sample
@@ -743,6 +748,18 @@ def _kernel(k, phase, t_end, body_in, wheel_in, ok_in, ride_in, fresh_in,
                     vdc[c] = v
             vk = sc[1]
             vhalf = 1 << (vk - 1)
+            # bumpstop hinge per axle from the ride values held before this tick
+            for ax in range(2):
+                hin = 0
+                for c in range(2 * ax, 2 * ax + 2):
+                    if cnt4[17, c] >= rh_min_n:
+                        contact = cal_rem[13, c]
+                        if contact - _rsr(cnt4[16, c], rh_shift) < hinge_near:
+                            d = cnt4[18, c] - contact
+                            if d > 0:
+                                hin += d
+                xs[8, ax] = _biquad(_hp4(bpy[2 + ax], hin * hinge_q8x, kb, half, sat, 2 * ax),
+                                    lpy[2 + ax], co, lp_shift, sat, 2 * ax)
             for c in range(4):
                 b = xs[0, c]
                 w = xs[1, c]
@@ -795,6 +812,8 @@ def _kernel(k, phase, t_end, body_in, wheel_in, ok_in, ride_in, fresh_in,
                 vhat[c] = v
                 ms = vms[c]
                 vms[c] = ms + ((v * v - ms) >> vrel_shift)
+                if fresh_in[k, c]:
+                    cnt4[18, c] = ride_in[k, c]
                 if fresh_in[k, c] and cnt4[11, c] >= vrel_min:
                     _ride_nb(cnt4, c, ride_in[k, c], cs[32], cal_rem, nj, jack_fade,
                              jack_fade_recip)
@@ -861,8 +880,9 @@ def _kernel(k, phase, t_end, body_in, wheel_in, ok_in, ride_in, fresh_in,
                 phi[5] = xs[6, cr] >> rf
                 phi[6] = xs[7, cl] >> ra
                 phi[7] = xs[7, cr] >> ra
-                phi[8] = (xs[4, ol] + xs[4, orr]) >> (rx + 1)
-                phi[9] = (xs[5, ol] + xs[5, orr]) >> (rd + 1)
+                phi[8] = ((xs[4, ol] + xs[4, orr]) >> (rx + 1)) + (
+                    (((xs[5, ol] + xs[5, orr]) >> (rd + 1)) * ci[38 + ax]) >> 16)
+                phi[9] = xs[8, ax] >> rx
                 for i in range(10):
                     p = phi[i]
                     if p > lim or p < -lim:
@@ -974,7 +994,7 @@ def _kernel(k, phase, t_end, body_in, wheel_in, ok_in, ride_in, fresh_in,
 _EST_SYNC4 = ((1, "stop_ticks"), (2, "stop_frac_q15"), (3, "health_q15"), (4, "h_ema_q15"),
               (5, "hw_ema_q15"), (6, "spread_q15"), (7, "n_est"), (8, "ms_est_kg"),
               (9, "ms_gate_kg"), (10, "conf_halfpct"), (11, "vrel_rms_q8v"),
-              (16, "rh_acc_s32"), (17, "rh_n_u16"))
+              (16, "rh_acc_s32"), (17, "rh_n_u16"), (18, "rh_held_s16"))
 
 
 class BatchEcu:
@@ -1034,7 +1054,8 @@ class BatchEcu:
             cal.rough_ticks_hold, cal.rough_stop_frac_q15,
             1 if core.dtc.config.damper_requires_sensor_tests_complete else 0, nrem,
             1 if python_solve else 0, cal.flat_clip_min_raw, cal.rough_worn_stop_frac_q15,
-            cal.worn_rough_q15, nj, cal.rh_jack_fade_raw, est._fade_recip_q16],
+            cal.worn_rough_q15, nj, cal.rh_jack_fade_raw, est._fade_recip_q16,
+            cal.rh_hinge_near_raw, cal.rh_hinge_q8x_per_raw, *cal.cpl_d_gain_q16],
             dtype=np.int64)
         rem = np.zeros((19, max(nrem, 4, nj)), dtype=np.int64)
         rem[0, :nrem] = cal.rem_v_q8v
@@ -1070,7 +1091,7 @@ class BatchEcu:
         i64 = np.int64
         self.sc = np.array([est.ticks, est.vshift], dtype=i64)
         self.sens = z((4, 8), i64)
-        self.xs = z((8, 4), i64)
+        self.xs = z((9, 4), i64)
         self.xc = z((4, 6), i64)
         self.lpx = z((4, 4), i64)
         self.xh = z((4, 2), i64)
@@ -1084,12 +1105,12 @@ class BatchEcu:
         self.lpr = z((4, 4), i64)
         self.lpf = z((4, 4), i64)
         self.bush = z((4, 4), i64)
-        self.bpy = z((2, 8), i64)
-        self.lpy = z((2, 4), i64)
+        self.bpy = z((4, 8), i64)  # rows 2-3: the hinge chains (5-word compacted in est)
+        self.lpy = z((4, 4), i64)
         self.rr = z((2, N_TRI), i64)
         self.ry = z((2, N_REGRESSORS), i64)
         self.cnt2 = np.array([est.n_acc, est.holdoff, est.valid_ticks], dtype=i64)
-        self.cnt4 = z((18, 4), i64)
+        self.cnt4 = z((19, 4), i64)
         for row, name in _EST_SYNC4:
             self.cnt4[row] = getattr(est, name)
         self.cnt4[12] = est.verdict

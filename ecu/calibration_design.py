@@ -102,6 +102,9 @@ class VehicleData:
     rh_jack_sigma_full_mps: float = 0.15
     rh_jack_sigma_zero_mps: float = 0.40
     rh_jack_fade_m: float = 0.017
+    # The bumpstop hinge regressor is on for a corner whose mean ride height lies within
+    # this of the stop's first contact (docs/estimator.md "Bumpstop hinge").
+    rh_hinge_near_m: float = 0.010
     friction_v0_mps: float = 0.005
     lp_hz: float = 8.0  # low enough that the top-mount series compliance stays small
     bp_shift: int = 7  # HP1 corner ~ 0.25 Hz
@@ -271,6 +274,9 @@ def design(vd: VehicleData | None = None) -> Calibration:
         rh_raw_per_cn_q16=tuple(int(round(  # type: ignore[arg-type]
             0.01 / k / vd.ride_height_lsb_m * 65536)) for k in ks),
         rh_jack_fade_raw=int(round(vd.rh_jack_fade_m / vd.ride_height_lsb_m)),
+        rh_hinge_near_raw=int(round(vd.rh_hinge_near_m / vd.ride_height_lsb_m)),
+        rh_hinge_q8x_per_raw=int(round(vd.ride_height_lsb_m / M_PER_Q8X)),
+        cpl_d_gain_q16=(int(round(65536 / gain_h[2])), int(round(65536 / gain_h[0]))),
         bush_b0_q30=bush[0],
         bush_b1_q30=bush[1],
         bush_na1_q30=bush[2],

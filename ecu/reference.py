@@ -145,13 +145,20 @@ class FloatEstimator:
         sx, sd, sf, sa = (2.0 ** -cal.reg_shift_x, 2.0 ** -cal.reg_shift_d,
                           2.0 ** -cal.reg_shift_f, 2.0 ** -cal.reg_shift_a)
         lim = float(cal.reg_limit)
+        ride = np.zeros((n, 4)) if ride_height_s12 is None else np.asarray(ride_height_s12, float)
+        fresh = (np.zeros((n, 4), bool) if ride_fresh is None
+                 else np.asarray(ride_fresh, bool))
+        rh_mean, rh_n = self._ride_track(vhat, ride, fresh)
+        hinge = self._hinge(ride, fresh, rh_mean, rh_n)
         phi = np.empty((2, n, N_REGRESSORS))
         for ax in range(2):
             cl, cr, ol, orr = AXLES[ax]
+            g = cal.cpl_d_gain_q16[ax] / 65536.0
             phi[ax] = np.clip(np.stack(
                 [xr[:, cl] * sx, xr[:, cr] * sx, dr[:, cl] * sd, dr[:, cr] * sd,
                  fr[:, cl] * sf, fr[:, cr] * sf, ar[:, cl] * sa, ar[:, cr] * sa,
-                 (xr[:, ol] + xr[:, orr]) * sx * 0.5, (dr[:, ol] + dr[:, orr]) * sd * 0.5],
+                 (xr[:, ol] + xr[:, orr]) * sx * 0.5 + (dr[:, ol] + dr[:, orr]) * sd * 0.5 * g,
+                 hinge[:, ax] * sx],
                 1), -lim, lim)
         yv = np.clip(yv, -lim, lim)
         # sensor clips and gaps (feedback-free)
@@ -161,10 +168,68 @@ class FloatEstimator:
             prev = np.vstack([np.zeros((1, 4)), sig[:-1]])
             clip |= ok & (sig == prev) & (np.abs(sig) >= cal.flat_clip_min_raw)
         hard_gate = clip | ~ok
-        ride = np.zeros((n, 4)) if ride_height_s12 is None else np.asarray(ride_height_s12, float)
-        fresh = (np.zeros((n, 4), bool) if ride_fresh is None
-                 else np.asarray(ride_fresh, bool))
-        return self._accumulate(n, phi, yv, x0, vhat, hard_gate, clip, ride, fresh)
+        return self._accumulate(n, phi, yv, x0, vhat, hard_gate, clip, rh_mean, rh_n)
+
+    def _ride_track(self, vhat: np.ndarray, ride: np.ndarray,
+                    fresh: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The ride-height mean (raw, less the damper jacking) and its count after each
+        tick. Stepped: the EMA runs only while VRELRMS (updated at each axle's solve tick
+        from the v^2 mean) is above the excitation limit, and nothing else feeds back."""
+        cal = self.cal
+        n = vhat.shape[0]
+        per = cal.solve_period_ticks
+        vms_e = 2.0 ** -cal.vrel_rms_shift
+        jack_v = np.array(cal.rh_jack_v_q8v, float)
+        jack_f = np.array(cal.rh_jack_force_cn, float)
+        jack_k = np.array(cal.rh_raw_per_cn_q16, float) / 65536.0
+        vms = np.zeros(4)
+        vrms = np.zeros(4)
+        mean = np.zeros(4)
+        cnt = np.zeros(4, int)
+        out_m = np.zeros((n, 4))
+        out_n = np.zeros((n, 4), int)
+        for i in range(n):
+            tick = i + 1
+            vms += (vhat[i] ** 2 - vms) * vms_e
+            for c in range(4):
+                if fresh[i, c] and vrms[c] >= cal.vrel_min_q8v:
+                    # minus the damper jacking (the table as floats), then an EMA 2**-shift
+                    # with a fast start: weight 2**-s with 2**(s-1) <= n < 2**s
+                    jack = float(np.interp(vrms[c], jack_v, jack_f)) * jack_k[c]
+                    p = ride[i, c] if cnt[c] == 0 else mean[c]
+                    room = cal.rh_contact_raw[c] - p
+                    jack *= min(max(room / cal.rh_jack_fade_raw, 0.0), 1.0)
+                    r = ride[i, c] - jack
+                    s = min(int(cnt[c]).bit_length(), cal.rh_ema_shift)
+                    mean[c] = r if cnt[c] == 0 else (mean[c] + (r - mean[c]) * 2.0 ** -s)
+                    cnt[c] += 1
+            for ax in range(2):
+                if tick % per == ax * (per >> 1):
+                    for c in AXLES[ax][:2]:
+                        vrms[c] = np.sqrt(max(vms[c], 0.0))
+            out_m[i] = mean
+            out_n[i] = cnt
+        return out_m, out_n
+
+    def _hinge(self, ride: np.ndarray, fresh: np.ndarray, rh_mean: np.ndarray,
+               rh_n: np.ndarray) -> np.ndarray:
+        """The band-passed bumpstop hinge of each axle (q8x): at tick i, the compression
+        beyond the contact of the ride values held before it, for corners whose settled
+        mean (before it) lies within rh_hinge_near_raw of the contact."""
+        cal = self.cal
+        n = ride.shape[0]
+        contact = np.array(cal.rh_contact_raw, float)
+        held = np.zeros((n, 4))
+        for c in range(4):
+            idx = np.flatnonzero(fresh[:, c])
+            pos = np.searchsorted(idx, np.arange(n), side="left") - 1  # last before i
+            held[:, c] = np.where(pos >= 0, ride[idx[np.maximum(pos, 0)], c], 0.0) \
+                if idx.size else 0.0
+        m_prev = np.vstack([np.zeros((1, 4)), rh_mean[:-1]])
+        n_prev = np.vstack([np.zeros((1, 4), int), rh_n[:-1]])
+        on = (n_prev >= cal.rh_min_samples) & (contact - m_prev < cal.rh_hinge_near_raw)
+        h = np.where(on, np.maximum(held - contact, 0.0), 0.0) * cal.rh_hinge_q8x_per_raw
+        return np.stack([self._band(h[:, 0] + h[:, 1]), self._band(h[:, 2] + h[:, 3])], 1)
 
     def _ride_load_kg(self, c: int, rh_mean: np.ndarray, rh_n: np.ndarray,
                       ms_est: float) -> float:
@@ -185,7 +250,7 @@ class FloatEstimator:
 
     def _accumulate(self, n: int, phi: np.ndarray, yv: np.ndarray, x0: np.ndarray,
                     vhat: np.ndarray, hard_gate: np.ndarray, clip: np.ndarray,
-                    ride: np.ndarray, fresh: np.ndarray) -> ReferenceResult:
+                    rh_mean_t: np.ndarray, rh_n_t: np.ndarray) -> ReferenceResult:
         cal = self.cal
         per = cal.solve_period_ticks
         lam = 1.0 - 2.0 ** -cal.forget_shift
@@ -214,27 +279,12 @@ class FloatEstimator:
         stop_frac = np.zeros(4)
         rough_hold = np.zeros(4, int)
         verdict = [LEARNING] * 4
-        rh_mean = np.zeros(4)
-        rh_n = np.zeros(4, int)
-        jack_v = np.array(cal.rh_jack_v_q8v, float)
-        jack_f = np.array(cal.rh_jack_force_cn, float)
-        jack_k = np.array(cal.rh_raw_per_cn_q16, float) / 65536.0
         out_t, out_h, out_m, out_c, out_s = [], [], [], [], []
         for i in range(n):
             tick = i + 1
             vms += (vhat[i] ** 2 - vms) * vms_e
-            for c in range(4):
-                if fresh[i, c] and vrms[c] >= cal.vrel_min_q8v:
-                    # minus the damper jacking (the table as floats), then an EMA 2**-shift
-                    # with a fast start: weight 2**-s with 2**(s-1) <= n < 2**s
-                    jack = float(np.interp(vrms[c], jack_v, jack_f)) * jack_k[c]
-                    p = ride[i, c] if rh_n[c] == 0 else rh_mean[c]
-                    room = cal.rh_contact_raw[c] - p
-                    jack *= min(max(room / cal.rh_jack_fade_raw, 0.0), 1.0)
-                    r = ride[i, c] - jack
-                    s = min(int(rh_n[c]).bit_length(), cal.rh_ema_shift)
-                    rh_mean[c] = r if rh_n[c] == 0 else (rh_mean[c] + (r - rh_mean[c]) * 2.0 ** -s)
-                    rh_n[c] += 1
+            rh_mean = rh_mean_t[i]
+            rh_n = rh_n_t[i]
             for c in range(4):
                 if clip[i, c]:
                     rough_hold[c] = cal.rough_ticks_hold

@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 
 N_CORNERS = 4
-N_REGRESSORS = 10  # per axle: X_L X_R D_L D_R F_L F_R A_L A_R Xother Dother
+N_REGRESSORS = 10  # per axle: X_L X_R D_L D_R F_L F_R A_L A_R, other axle, bumpstop
 REM_POINTS = 8  # breakpoints of the damper remainder table per direction (incl. 0)
 
 
@@ -122,6 +122,15 @@ class Calibration:
     rh_jack_slope_q24: tuple[int, ...]
     rh_raw_per_cn_q16: tuple[int, int, int, int]
     rh_jack_fade_raw: int
+    # Bumpstop hinge (the axle's 10th regressor): the held ride value's compression beyond
+    # rh_contact_raw, summed over the axle's corners whose settled ride mean lies within
+    # rh_hinge_near_raw of their contact, times rh_hinge_q8x_per_raw, through the band-pass
+    rh_hinge_near_raw: int
+    rh_hinge_q8x_per_raw: int
+    # Pitch coupling (the 9th): the other axle's mean spring term plus its mean damper term
+    # times cpl_d_gain_q16 (per axle: the other axle's 1 / health gain, Q16), i.e. the other
+    # axle's strut force at nominal damping
+    cpl_d_gain_q16: tuple[int, int]
     # Top-mount bush: y = b0 x + b1 x[n-1] + na1 y[n-1] (Q30) on the damper and friction
     # regressors; identity (1 << 30, 0, 0) for a rigid mount.
     bush_b0_q30: int
@@ -195,6 +204,16 @@ class Calibration:
                              "flat end (last slope 0), forces 0..2**20 cN, |slopes| < 2**24, "
                              "0 < rh_raw_per_cn_q16 < 2**16, a correction below 1024 raw "
                              "counts and 0 < rh_jack_fade_raw < 4096")
+        if not (0 <= self.rh_hinge_near_raw < 4096 and 0 <= self.rh_hinge_q8x_per_raw
+                and 2 * (2047 - min(self.rh_contact_raw)) * self.rh_hinge_q8x_per_raw
+                < 1 << 31):
+            raise ValueError("calibration bumpstop hinge: need 0 <= rh_hinge_near_raw < 4096 "
+                             "and an axle's hinge input (2 x (2047 - rh_contact_raw) x "
+                             "rh_hinge_q8x_per_raw) below 2**31")
+        if len(self.cpl_d_gain_q16) != 2 or any(not 0 <= g < 1 << 24
+                                                for g in self.cpl_d_gain_q16):
+            raise ValueError("calibration cpl_d_gain_q16 needs 2 entries (front, rear axle) "
+                             "in 0..2**24")
         if not 0 < self.rh_lr_max_raw < 4096:
             raise ValueError("calibration rh_lr_max_raw must be 1..4095 raw counts")
         if self.solve_period_ticks < 2 or self.solve_period_ticks % 2:

@@ -1,8 +1,9 @@
 """Damper-health estimator: per-axle least squares on the body force balance (firmware).
 
 For each axle the roll-free body acceleration ``(a_L + a_R)/2`` is explained by the strut
-forces of both corners (spring, damper, friction, top-mount terms) plus the other axle's
-spring and damper sums (pitch coupling). Anti-roll bar forces cancel in that sum, the
+forces of both corners (spring, damper, friction, top-mount terms), the other axle's strut
+force at nominal damping (pitch coupling) and, with ride heights, the bumpstop compression
+of corners that rest near their stop. Anti-roll bar forces cancel in that sum, the
 road does not appear, and the unknown sprung mass scales spring and damper coefficients
 alike, so ``health = Ks * theta_D / theta_X / c0`` is independent of load. Every regressor
 and the body acceleration pass the same band-pass ``L = LP * HP1**4``; the spring,
@@ -71,19 +72,22 @@ def _lower_to_load(h_q15: int, load_kg: int, ms_kg: int) -> int:
 def _hp4(st: list[int], x: int, k: int, half: int, sat: SatCounter) -> int:
     """Four cascaded HP1 stages ``y = y - (y >> k) + x - x_prev`` (rounded shift), int32.
 
-    ``st`` = [y0, xp0, y1, xp1, y2, xp2, y3, xp3]. Scaling: unit gain above the corner,
-    <= 2 per stage on steps; stores saturate to int32 (counted).
+    ``st`` = [x_prev, y0, y1, y2, y3]: a stage's previous input is the previous stage's
+    previous (stored) output, so five words hold the cascade. Scaling: unit gain above the
+    corner, <= 2 per stage on steps; stores saturate to int32 (counted).
     """
-    i = 0
-    while i < 8:
-        y = st[i]
-        y = y - ((y + half) >> k) + x - st[i + 1]
+    xp = st[0]
+    st[0] = x
+    i = 1
+    while i < 5:
+        y_old = st[i]
+        y = y_old - ((y_old + half) >> k) + x - xp
         if y > Q31_MAX or y < Q31_MIN:
             y = sat_q31(y, sat)
-        st[i + 1] = x
         st[i] = y
+        xp = y_old
         x = y
-        i += 2
+        i += 1
     return x
 
 
@@ -120,12 +124,15 @@ class DamperEstimator:
         self.vshift = cal.vel_shift_start
         self.vms = [0] * N_CORNERS  # mean of v^2 (EMA), q8v^2
         # Band-pass of the remainder and friction regressors, and of the axle body accel.
-        self.bp_r = [[0] * 8 for _ in range(N_CORNERS)]
-        self.bp_f = [[0] * 8 for _ in range(N_CORNERS)]
+        self.bp_r = [[0] * 5 for _ in range(N_CORNERS)]
+        self.bp_f = [[0] * 5 for _ in range(N_CORNERS)]
         self.lp_r = [BiquadCascadeDf1Q31(coeffs, self.sat[c]) for c in range(N_CORNERS)]
         self.lp_f = [BiquadCascadeDf1Q31(coeffs, self.sat[c]) for c in range(N_CORNERS)]
-        self.bp_y = [[0] * 8 for _ in range(2)]
+        self.bp_y = [[0] * 5 for _ in range(2)]
         self.lp_y = [BiquadCascadeDf1Q31(coeffs, self.sat[2 * a]) for a in range(2)]
+        # Bumpstop hinge per axle (band-passed like every term), from the held ride values.
+        self.bp_h = [[0] * 5 for _ in range(2)]
+        self.lp_h = [BiquadCascadeDf1Q31(coeffs, self.sat[2 * a]) for a in range(2)]
         # Top-mount bush in series with the damper: the damper and friction regressors pass
         # the nominal bush lead-lag (first order, Q30); per corner x[n-1], y[n-1] of each.
         self.bush_s32 = [[0, 0, 0, 0] for _ in range(N_CORNERS)]  # damper x1 y1, friction x1 y1
@@ -151,6 +158,7 @@ class DamperEstimator:
         # and the number of values in it (saturating).
         self.rh_acc_s32 = [0] * N_CORNERS
         self.rh_n_u16 = [0] * N_CORNERS
+        self.rh_held_s16 = [0] * N_CORNERS  # the last ride value (raw), for the hinge
         self.conf_halfpct = [0] * N_CORNERS
         self.vrel_rms_q8v = [0] * N_CORNERS
         self.verdict = [LEARNING] * N_CORNERS
@@ -184,6 +192,15 @@ class DamperEstimator:
         clipw = cal.wheel_clip_raw
         clipb = cal.body_clip_raw
         flatc = cal.flat_clip_min_raw
+        # Bumpstop hinge of each axle from the ride values held before this tick (so it is
+        # aligned with X[n-1], like the spring term): compression beyond the contact of
+        # the corners resting near their stop.
+        hinge = [0, 0]
+        for ax in range(2):
+            cl, cr = AXLES[ax][0], AXLES[ax][1]
+            hin = self._hinge_raw(cl) + self._hinge_raw(cr)
+            hinge[ax] = self.lp_h[ax].process_q31(
+                _hp4(self.bp_h[ax], hin * cal.rh_hinge_q8x_per_raw, k, half, self.sat[cl]))
         gate = [False, False, False, False]
         stop = [False, False, False, False]
         xr = [0] * N_CORNERS
@@ -251,8 +268,10 @@ class DamperEstimator:
             self.vms[c] = ms + ((v * v - ms) >> cal.vrel_rms_shift)
             # Ride height: averaged only while the suspension moves (strut friction
             # broken), so a standstill's friction hysteresis does not enter the load.
-            if ride_fresh[c] and self.vrel_rms_q8v[c] >= cal.vrel_min_q8v:
-                self._ride(c, ride_s12[c])
+            if ride_fresh[c]:
+                self.rh_held_s16[c] = ride_s12[c]
+                if self.vrel_rms_q8v[c] >= cal.vrel_min_q8v:
+                    self._ride(c, ride_s12[c])
             # Stop proximity: dynamic compression plus the static shift from the load.
             # The load estimate shifts the gate only once it is settled, and never below
             # the design position, so an early low-confidence estimate cannot lock the
@@ -304,6 +323,8 @@ class DamperEstimator:
         lim = cal.reg_limit
         for ax in range(2):
             cl, cr, ol, orr = AXLES[ax]
+            cpl = ((xr[ol] + xr[orr]) >> (sx + 1)) + (
+                ((dr[ol] + dr[orr]) >> (sd + 1)) * cal.cpl_d_gain_q16[ax] >> 16)
             yb = ((body_q4_11[cl] + body_q4_11[cr]) << ins) >> 1
             yv = self.lp_y[ax].process_q31(_hp4(self.bp_y[ax], yb, k, half, self.sat[cl]))
             if gate[cl] or gate[cr]:
@@ -315,7 +336,7 @@ class DamperEstimator:
             else:
                 phi = [xr[cl] >> sx, xr[cr] >> sx, dr[cl] >> sd, dr[cr] >> sd,
                        fr[cl] >> sf, fr[cr] >> sf, ar[cl] >> sa, ar[cr] >> sa,
-                       (xr[ol] + xr[orr]) >> (sx + 1), (dr[ol] + dr[orr]) >> (sd + 1)]
+                       cpl, hinge[ax] >> sx]
                 for i in range(N_REGRESSORS):
                     p = phi[i]
                     if p > lim or p < -lim:
@@ -378,6 +399,19 @@ class DamperEstimator:
         self.rh_acc_s32[c] = acc
         if n < 0xFFFF:
             self.rh_n_u16[c] = n + 1
+
+    def _hinge_raw(self, c: int) -> int:
+        """The held ride value's compression beyond the stop's first contact (raw, >= 0),
+        for a corner whose settled ride mean lies within rh_hinge_near_raw of that contact;
+        else 0 (a corner far from its stop has no hinge term)."""
+        cal = self.cal
+        if self.rh_n_u16[c] < cal.rh_min_samples:
+            return 0
+        contact = cal.rh_contact_raw[c]
+        if contact - self._rh_mean_raw(c) >= cal.rh_hinge_near_raw:
+            return 0
+        d = self.rh_held_s16[c] - contact
+        return d if d > 0 else 0
 
     def _rh_mean_raw(self, c: int) -> int:
         """The ride-height mean (raw counts, rounded) of corner ``c``."""

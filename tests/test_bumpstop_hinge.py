@@ -1,0 +1,94 @@
+"""The bumpstop hinge regressor: which corners get it, and what it does to a corner on its stop.
+
+Expectations: the hinge input is the held ride value's compression beyond the stop's first
+contact (thesis 3.3: 27 mm free travel; RIDE_HEIGHT 0.05 mm per raw count), only for corners
+whose settled ride mean is within 10 mm of that contact or beyond it; on the plant, the
+damper health of a heavy front resting on its soft bumpstop is read against the plant's
+true health, with the hinge and with the hinge switched off (rh_hinge_q8x_per_raw = 0).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from ecu.calibration_io import load_calibration
+from ecu.core.estimator import NO_VERDICT_LOAD, OK, WORN, DamperEstimator
+from plant.scenario import Scenario
+from plant.sim import SimResult, run
+from tools.evaluation.ecurun import ride_inputs
+
+CAL = load_calibration()
+LSB_M = 0.00005
+CONTACT_RAW = round(0.027 / LSB_M)  # 540
+NEAR_RAW = round(0.010 / LSB_M)  # 200
+
+
+def _settled(mean_raw: int, held_raw: int) -> DamperEstimator:
+    est = DamperEstimator(CAL)
+    for _ in range(CAL.rh_min_samples + 10):
+        for c in range(4):
+            est._ride(c, mean_raw)
+    est.rh_held_s16 = [held_raw] * 4
+    return est
+
+
+def test_the_calibration_puts_the_hinge_at_the_stop_contact() -> None:
+    assert CAL.rh_contact_raw == (CONTACT_RAW,) * 4
+    assert CAL.rh_hinge_near_raw == NEAR_RAW
+    # one raw count of travel in the unit of the spring regressor's input (q8x)
+    m_per_q8x = 9.80665 * 16.0 / 32768.0 / 200.0 ** 2 / 256.0
+    assert abs(CAL.rh_hinge_q8x_per_raw * m_per_q8x - LSB_M) < 1e-4 * LSB_M
+
+
+def test_only_corners_resting_near_their_stop_get_the_hinge() -> None:
+    jack_margin = 3  # raw counts: the damper-jacking correction fades out near the contact
+    near = _settled(CONTACT_RAW - NEAR_RAW + jack_margin + 1, CONTACT_RAW + 60)
+    assert [near._hinge_raw(c) for c in range(4)] == [60] * 4
+    on_stop = _settled(CONTACT_RAW + 100, CONTACT_RAW + 150)
+    assert [on_stop._hinge_raw(c) for c in range(4)] == [150] * 4
+    # the held value above the contact is the only part counted
+    assert _settled(CONTACT_RAW + 100, CONTACT_RAW - 30)._hinge_raw(0) == 0
+    # a corner whose mean is further than 10 mm from the contact has no hinge term
+    far = _settled(CONTACT_RAW - NEAR_RAW - 40, CONTACT_RAW + 60)
+    assert [far._hinge_raw(c) for c in range(4)] == [0] * 4
+    # nor one whose mean has not settled (no ride values averaged yet)
+    fresh = DamperEstimator(CAL)
+    fresh.rh_held_s16 = [CAL.rh_contact_raw[0] + 60] * 4
+    assert fresh._hinge_raw(0) == 0
+
+
+def _final(r: SimResult, cal: object) -> tuple[list[float], list[int]]:
+    body = np.stack([r.body_raw[c] for c in r.corners], 1).tolist()
+    wheel = np.stack([r.wheel_raw[c] for c in r.corners], 1).tolist()
+    n = len(body)
+    rides = ride_inputs(r, n)
+    assert rides is not None
+    rl, fl = rides[0].tolist(), rides[1].tolist()
+    est = DamperEstimator(cal)  # type: ignore[arg-type]
+    for k in range(n):
+        est.step(tuple(body[k]), tuple(wheel[k]), (True,) * 4, tuple(rl[k]), tuple(fl[k]))
+    return [h / 32768.0 for h in est.h_ema_q15], list(est.state)
+
+
+def test_a_heavy_front_on_its_stop_is_read_at_its_true_health_with_the_hinge() -> None:
+    """650 kg fronts sit 2 mm into their soft bumpstop at rest (28 N/mm spring, 566 kg
+    design). Without the hinge the stop stiffens the spring term: both fronts read low
+    (0.64 and 0.84 for 0.7 and 1.0), the load reads light and neither gets a verdict. With
+    it: within 0.08 of the truth (FL reads 0.77, on the safe side), FL (0.7) a service
+    damper, FR (1.0) OK."""
+    truth = (0.7, 1.0, 0.9, 0.9)
+    r = run(Scenario(road_class="C", speed_kph=60.0, duration_s=240.0, seed=1, model="full",
+                     sensor="mems", health=truth, friction_n=50.0,
+                     load_kg=(650.0, 650.0, 480.0, 480.0)))
+    h_on, st_on = _final(r, CAL)
+    h_off, st_off = _final(r, dataclasses.replace(CAL, rh_hinge_q8x_per_raw=0))
+    for c in (0, 1):
+        assert abs(h_on[c] - truth[c]) <= 0.08, (c, h_on)
+        assert h_off[c] - truth[c] < -0.05, (c, h_off)
+        assert st_off[c] == NO_VERDICT_LOAD
+    assert h_off[1] - truth[1] < -0.12
+    assert st_on[0] == WORN and st_on[1] == OK
+    # the rear axle has no corner near its stop: the same estimate either way
+    assert h_on[2:] == h_off[2:]
