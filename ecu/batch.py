@@ -576,6 +576,9 @@ def _solve_nb(ax, rr, ry, cnt2, cnt4, vms, sat, cs, cal_rem, flag):
             if m_rh:
                 floor = (m_rh * cs[33] + (1 << 14)) >> 15
                 ref = (m_rh * cs[34] + (1 << 14)) >> 15
+            elif (c4[17, c] >= cs[31] and _rsr(c4[16, c], cs[32]) >= cal_rem[13, c]
+                  and ref < cs[27 + c]):
+                ref = cs[27 + c]  # resting on the soft stop: the stiff reference
             hw = _raise_to_load(hq, ref, ms_kg, st, c)
             hq = _raise_to_load(hq, floor, ms_kg, st, c)
             hq = _lower_to_load(hq, m_rh, ms_kg, st, c)

@@ -342,6 +342,8 @@ class FloatEstimator:
                         if m_rh:
                             floor = m_rh * cal.rh_floor_q15 / 32768.0
                             ref = m_rh * cal.rh_ref_q15 / 32768.0
+                        elif rh_n[c] >= cal.rh_min_samples and rh_mean[c] >= cal.rh_contact_raw[c]:
+                            ref = max(ref, float(cal.ms_worn_ref_stiff_kg[c]))
                         if 0.0 < ms_est[c] < ref:
                             hw = min(hq * ref / ms_est[c], 65535 / 32768.0)
                         if 0.0 < ms_est[c] < floor:

@@ -59,6 +59,16 @@ def test_only_corners_resting_near_their_stop_get_the_hinge() -> None:
     assert fresh._hinge_raw(0) == 0
 
 
+def test_a_corner_resting_on_its_stop_is_judged_at_the_heaviest_load() -> None:
+    """A settled ride mean at or beyond the stop's first contact (27 mm): the corner is heavy
+    by an amount that depends on the soft stop's rate, which the ECU can only assume."""
+    inside = _settled(CONTACT_RAW - 5, CONTACT_RAW)
+    on_stop = _settled(CONTACT_RAW + 5, CONTACT_RAW)
+    assert not inside._rh_on_stop(0) and on_stop._rh_on_stop(0)
+    assert on_stop.ride_load_kg(0) == 0  # beyond rh_max_raw (24 mm): no load from it either
+    assert not DamperEstimator(CAL)._rh_on_stop(0)  # no settled mean yet
+
+
 def _final(r: SimResult, cal: object) -> tuple[list[float], list[int]]:
     body = np.stack([r.body_raw[c] for c in r.corners], 1).tolist()
     wheel = np.stack([r.wheel_raw[c] for c in r.corners], 1).tolist()
@@ -77,7 +87,8 @@ def test_a_heavy_front_on_its_stop_is_read_at_its_true_health_with_the_hinge() -
     design). Without the hinge the stop stiffens the spring term: both fronts read low
     (0.64 and 0.84 for 0.7 and 1.0), the load reads light and neither gets a verdict. With
     it: within 0.08 of the truth (FL reads 0.77, on the safe side), FL (0.7) a service
-    damper, FR (1.0) OK."""
+    damper, FR (1.0) OK. (FL's ride mean settles 1.4 mm short of the contact, so it is
+    judged at its load estimate, not at the heaviest load as a corner on its stop is.)"""
     truth = (0.7, 1.0, 0.9, 0.9)
     r = run(Scenario(road_class="C", speed_kph=60.0, duration_s=240.0, seed=1, model="full",
                      sensor="mems", health=truth, friction_n=50.0,

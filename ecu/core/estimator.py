@@ -413,6 +413,11 @@ class DamperEstimator:
         d = self.rh_held_s16[c] - contact
         return d if d > 0 else 0
 
+    def _rh_on_stop(self, c: int) -> bool:
+        """The settled ride mean of corner ``c`` lies at or beyond the stop's first contact."""
+        return (self.rh_n_u16[c] >= self.cal.rh_min_samples
+                and self._rh_mean_raw(c) >= self.cal.rh_contact_raw[c])
+
     def _rh_mean_raw(self, c: int) -> int:
         """The ride-height mean (raw counts, rounded) of corner ``c``."""
         return rshift_round(self.rh_acc_s32[c], self.cal.rh_ema_shift)
@@ -513,6 +518,11 @@ class DamperEstimator:
             if m_rh:
                 floor = (m_rh * cal.rh_floor_q15 + (1 << 14)) >> 15
                 ref = (m_rh * cal.rh_ref_q15 + (1 << 14)) >> 15
+            elif self._rh_on_stop(c) and ref < cal.ms_worn_ref_stiff_kg[c]:
+                # resting on the soft stop (its rate is the least known part of the curve):
+                # heavy, by an unknown amount. The hinge cleans the spring term, so the load
+                # estimate no longer reads light there; WORN is judged at the heaviest load
+                ref = cal.ms_worn_ref_stiff_kg[c]
             hw = _raise_to_load(hq, ref, ms_kg)
             hq = _raise_to_load(hq, floor, ms_kg)
             # Sensor noise in the spring regressor shrinks theta_X, so the load estimate and
