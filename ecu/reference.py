@@ -215,7 +215,7 @@ class FloatEstimator:
                rh_n: np.ndarray) -> np.ndarray:
         """The band-passed bumpstop hinge of each axle (q8x): at tick i, the compression
         beyond the contact of the ride values held before it, for corners whose settled
-        mean (before it) lies within rh_hinge_near_raw of the contact."""
+        mean (before it) lies within rh_hinge_near_raw of the contact or beyond it."""
         cal = self.cal
         n = ride.shape[0]
         contact = np.array(cal.rh_contact_raw, float)

@@ -17,6 +17,7 @@ from ecu.calibration_io import load_calibration
 from ecu.core.estimator import NO_VERDICT_LOAD, OK, WORN, DamperEstimator
 from plant.scenario import Scenario
 from plant.sim import SimResult, run
+from tests.test_ride_height_verdicts import _states  # the same drive-and-collect helper
 from tools.evaluation.ecurun import ride_inputs
 
 CAL = load_calibration()
@@ -103,3 +104,15 @@ def test_a_heavy_front_on_its_stop_is_read_at_its_true_health_with_the_hinge() -
     assert st_on[0] == WORN and st_on[1] == OK
     # the rear axle has no corner near its stop: the same estimate either way
     assert h_on[2:] == h_off[2:]
+
+
+def test_ride_heights_reading_compressed_give_no_false_service_damper() -> None:
+    """A ride-height sensor reading 35 mm too compressed puts a 620 kg corner (8 mm from its
+    stop) apparently 27 mm into it: the hinge then sees the whole travel, a second spring
+    term. Every damper at h = 0.9 (100 N friction): never WORN, whether every sensor, one
+    sensor or one axle's pair is off."""
+    r = run(Scenario(road_class="C", speed_kph=70.0, duration_s=150.0, seed=14, model="full",
+                     sensor="mems", health=(0.9, 0.9, 0.9, 0.9),
+                     load_kg=(620.0, 620.0, 526.0, 526.0), friction_n=100.0))
+    for offset in (700, (700, 0, 0, 0), (0, 0, 700, 700)):
+        assert not (_states(r, offset) == WORN).any(), f"ride offset {offset} raw: a false WORN"

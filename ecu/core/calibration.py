@@ -124,7 +124,9 @@ class Calibration:
     rh_jack_fade_raw: int
     # Bumpstop hinge (the axle's 10th regressor): the held ride value's compression beyond
     # rh_contact_raw, summed over the axle's corners whose settled ride mean lies within
-    # rh_hinge_near_raw of their contact, times rh_hinge_q8x_per_raw, through the band-pass
+    # rh_hinge_near_raw of their contact or beyond it, times rh_hinge_q8x_per_raw, through
+    # the band-pass. A corner whose mean rests at or beyond the contact is judged WORN at
+    # ms_worn_ref_stiff_kg (the soft stop's rate, and so its load, is not known)
     rh_hinge_near_raw: int
     rh_hinge_q8x_per_raw: int
     # Pitch coupling (the 9th): the other axle's mean spring term plus its mean damper term

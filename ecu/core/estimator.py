@@ -402,8 +402,8 @@ class DamperEstimator:
 
     def _hinge_raw(self, c: int) -> int:
         """The held ride value's compression beyond the stop's first contact (raw, >= 0),
-        for a corner whose settled ride mean lies within rh_hinge_near_raw of that contact;
-        else 0 (a corner far from its stop has no hinge term)."""
+        for a corner whose settled ride mean lies within rh_hinge_near_raw of that contact
+        or beyond it; else 0 (a corner far from its stop has no hinge term)."""
         cal = self.cal
         if self.rh_n_u16[c] < cal.rh_min_samples:
             return 0
