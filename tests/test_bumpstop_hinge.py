@@ -84,12 +84,14 @@ def _final(r: SimResult, cal: object) -> tuple[list[float], list[int]]:
 
 
 def test_a_heavy_front_on_its_stop_is_read_at_its_true_health_with_the_hinge() -> None:
-    """650 kg fronts sit 2 mm into their soft bumpstop at rest (28 N/mm spring, 566 kg
-    design). Without the hinge the stop stiffens the spring term: both fronts read low
-    (0.64 and 0.84 for 0.7 and 1.0), the load reads light and neither gets a verdict. With
-    it: within 0.08 of the truth (FL reads 0.77, on the safe side), FL (0.7) a service
-    damper, FR (1.0) OK. (FL's ride mean settles 1.4 mm short of the contact, so it is
-    judged at its load estimate, not at the heaviest load as a corner on its stop is.)"""
+    """650 kg fronts rest at their soft bumpstop's first contact (29 mm of nominal static
+    travel on the 28 N/mm spring from the 566 kg design, against 27 mm free travel; the
+    ride means settle at 26.3 and 27.2 mm). Without the hinge the stop stiffens the spring
+    term: both fronts read low (0.64 and 0.84 for 0.7 and 1.0), the load reads light and
+    neither gets a verdict. With it: within 0.08 of the truth (FL reads 0.77, on the safe
+    side), FL (0.7) a service damper, FR (1.0) OK. (FL's ride mean settles 0.7 mm short of
+    the contact, so it is judged at its load estimate, not at the heaviest load as a corner
+    on its stop is.)"""
     truth = (0.7, 1.0, 0.9, 0.9)
     r = run(Scenario(road_class="C", speed_kph=60.0, duration_s=240.0, seed=1, model="full",
                      sensor="mems", health=truth, friction_n=50.0,
