@@ -323,8 +323,6 @@ class DamperEstimator:
         lim = cal.reg_limit
         for ax in range(2):
             cl, cr, ol, orr = AXLES[ax]
-            cpl = ((xr[ol] + xr[orr]) >> (sx + 1)) + (
-                ((dr[ol] + dr[orr]) >> (sd + 1)) * cal.cpl_d_gain_q16[ax] >> 16)
             yb = ((body_q4_11[cl] + body_q4_11[cr]) << ins) >> 1
             yv = self.lp_y[ax].process_q31(_hp4(self.bp_y[ax], yb, k, half, self.sat[cl]))
             if gate[cl] or gate[cr]:
@@ -334,6 +332,9 @@ class DamperEstimator:
             if self.holdoff[ax] > 0:
                 self.holdoff[ax] -= 1
             else:
+                # pitch coupling: the other axle's strut force at nominal damping
+                cpl = ((xr[ol] + xr[orr]) >> (sx + 1)) + (
+                    ((dr[ol] + dr[orr]) >> (sd + 1)) * cal.cpl_d_gain_q16[ax] >> 16)
                 phi = [xr[cl] >> sx, xr[cr] >> sx, dr[cl] >> sd, dr[cr] >> sd,
                        fr[cl] >> sf, fr[cr] >> sf, ar[cl] >> sa, ar[cr] >> sa,
                        cpl, hinge[ax] >> sx]
