@@ -224,6 +224,19 @@ def test_bus_server_listens_on_loopback_only(clean_can_env) -> None:
             canbus.make_server(busy.getsockname()[1])
 
 
+def wait_stopped(proc: subprocess.Popen, timeout_s: float) -> None:
+    """Block until the child has actually stopped: kill() only queues SIGSTOP, and a server
+    still running when the close handshake goes out answers it at once."""
+    deadline_s = time.monotonic() + timeout_s
+    while time.monotonic() < deadline_s:
+        pid, status = os.waitpid(proc.pid, os.WNOHANG | os.WUNTRACED)
+        if pid == proc.pid:
+            assert os.WIFSTOPPED(status), f"the bus server exited (wait status {status})"
+            return
+        time.sleep(0.01)
+    raise AssertionError(f"the bus server (pid {proc.pid}) did not stop within {timeout_s} s")
+
+
 def test_shutdown_of_a_remote_bus_is_bounded_when_the_server_stalls(clean_can_env) -> None:
     """A server that never answers the close handshake (here: stopped with SIGSTOP) must not
     hang the client: python-can-remote's own RemoteBus.shutdown would wait forever."""
@@ -235,6 +248,7 @@ def test_shutdown_of_a_remote_bus_is_bounded_when_the_server_stalls(clean_can_en
         bus = canbus.open_bus(parse(["-i", "remote", "-c", canbus.default_url(port)]),
                               autostart=False)
         proc.send_signal(signal.SIGSTOP)
+        wait_stopped(proc, timeout_s=10.0)
         t0_s = time.monotonic()
         canbus.shutdown_quietly(bus, close_timeout_s=1.0)
         elapsed_s = time.monotonic() - t0_s
