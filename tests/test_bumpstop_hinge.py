@@ -11,19 +11,18 @@ from __future__ import annotations
 
 import dataclasses
 
-import numpy as np
-
 from ecu.calibration_io import load_calibration
+from ecu.core.calibration import Calibration
 from ecu.core.estimator import NO_VERDICT_LOAD, OK, WORN, DamperEstimator
 from plant.scenario import Scenario
 from plant.sim import SimResult, run
-from tests.test_ride_height_verdicts import _states  # the same drive-and-collect helper
-from tools.evaluation.ecurun import ride_inputs
+from tests.estimator_drive import drive
 
 CAL = load_calibration()
 LSB_M = 0.00005
 CONTACT_RAW = round(0.027 / LSB_M)  # 540
 NEAR_RAW = round(0.010 / LSB_M)  # 200
+FS = 200
 
 
 def _settled(mean_raw: int, held_raw: int) -> DamperEstimator:
@@ -70,16 +69,8 @@ def test_a_corner_resting_on_its_stop_is_judged_at_the_heaviest_load() -> None:
     assert not DamperEstimator(CAL)._rh_on_stop(0)  # no settled mean yet
 
 
-def _final(r: SimResult, cal: object) -> tuple[list[float], list[int]]:
-    body = np.stack([r.body_raw[c] for c in r.corners], 1).tolist()
-    wheel = np.stack([r.wheel_raw[c] for c in r.corners], 1).tolist()
-    n = len(body)
-    rides = ride_inputs(r, n)
-    assert rides is not None
-    rl, fl = rides[0].tolist(), rides[1].tolist()
-    est = DamperEstimator(cal)  # type: ignore[arg-type]
-    for k in range(n):
-        est.step(tuple(body[k]), tuple(wheel[k]), (True,) * 4, tuple(rl[k]), tuple(fl[k]))
+def _final(r: SimResult, cal: Calibration) -> tuple[list[float], list[int]]:
+    est = drive(r, cal)[0]
     return [h / 32768.0 for h in est.h_ema_q15], list(est.state)
 
 
@@ -117,4 +108,5 @@ def test_ride_heights_reading_compressed_give_no_false_service_damper() -> None:
                      sensor="mems", health=(0.9, 0.9, 0.9, 0.9),
                      load_kg=(620.0, 620.0, 526.0, 526.0), friction_n=100.0))
     for offset in (700, (700, 0, 0, 0), (0, 0, 700, 700)):
-        assert not (_states(r, offset) == WORN).any(), f"ride offset {offset} raw: a false WORN"
+        states = drive(r, CAL, offset, FS)[1]
+        assert not (states == WORN).any(), f"ride offset {offset} raw: a false WORN"

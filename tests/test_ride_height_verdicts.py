@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 
 from ecu.calibration_io import load_calibration
-from ecu.core.estimator import WORN, DamperEstimator
+from ecu.core.estimator import WORN
 from plant.scenario import Scenario
 from plant.sim import SimResult, run
-from tools.evaluation.ecurun import ride_inputs
+from tests.estimator_drive import drive
 
 CAL = load_calibration()
 FS = 200
@@ -24,25 +24,7 @@ FS = 200
 def _states(r: SimResult, ride_offset_raw: int | tuple[int, ...] | None) -> np.ndarray:
     """States after every 1 s window; ride_offset_raw (per corner or all) added to the ride
     heights; None: no ride-height input."""
-    body = np.stack([r.body_raw[c] for c in r.corners], 1).tolist()
-    wheel = np.stack([r.wheel_raw[c] for c in r.corners], 1).tolist()
-    n = len(body)
-    ride = np.zeros((n, 4), dtype=np.int64)
-    fresh = np.zeros((n, 4), dtype=bool)
-    if ride_offset_raw is not None:
-        rides = ride_inputs(r, n)
-        assert rides is not None
-        ride = np.clip(rides[0] + np.asarray(ride_offset_raw), -2047, 2046)
-        fresh = rides[1]
-    est = DamperEstimator(CAL)
-    ok = (True,) * 4
-    rows = []
-    rl, fl = ride.tolist(), fresh.tolist()
-    for k in range(n):
-        est.step(tuple(body[k]), tuple(wheel[k]), ok, tuple(rl[k]), tuple(fl[k]))
-        if (k + 1) % FS == 0:
-            rows.append(list(est.state))
-    return np.array(rows)
+    return drive(r, CAL, ride_offset_raw, FS)[1]
 
 
 def test_a_rear_at_design_load_with_h_075_is_worn_with_its_ride_height() -> None:
