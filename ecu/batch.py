@@ -944,8 +944,9 @@ def _kernel(k, phase, t_end, body_in, wheel_in, ok_in, ride_in, fresh_in,
                     vd = 2
                 cnt4[12, c] = vd
                 s = vd
-                if vd != 3 and cnt4[8, c] < cal_rem[5, c]:
-                    s = 7  # stiffened: a worn verdict or none, never OK
+                if vd != 3 and (cnt4[8, c] < cal_rem[5, c] or (
+                        cnt4[17, c] >= rh_min_n and _rsr(cnt4[16, c], rh_shift) >= cal_rem[14, c])):
+                    s = 7  # stiffened, or at its stop (ride mean >= rh_max): WORN or none
             cnt4[13, c] = s
         # ---- EcuCore.step: window-end reports, DTC manager, outputs
         window_end = ticks % period == 0
@@ -958,7 +959,12 @@ def _kernel(k, phase, t_end, body_in, wheel_in, ok_in, ride_in, fresh_in,
                     continue  # not complete, or passed again (no change: _report fast path)
                 _report(i, r, ign, status, deb, failed, healing, aging, dcfg)
             if window_end and cnt4[7, c]:
-                ld = 2 if cnt4[13, c] == 7 else 1
+                ld = 1  # DamperEstimator.load_implausible
+                if cnt4[13, c] == 7 and (
+                        cnt4[8, c] < cal_rem[10, c] or cnt4[8, c] > cal_rem[6, c]
+                        or cnt4[17, c] < rh_min_n
+                        or _rsr(cnt4[16, c], rh_shift) < cal_rem[14, c]):
+                    ld = 2
                 _report(36 + c, ld, ign, status, deb, failed, healing, aging, dcfg)
         if window_end:
             for c in range(4):

@@ -366,7 +366,7 @@ class FloatEstimator:
                         conf[c] = data * max(0.0, 1.0 - sp)
             if tick % per == 0:
                 st = self._states(tick, rough_hold, stop_frac, n_est, ms_est, vrms, conf,
-                                  h_ema, hw_ema, verdict)
+                                  h_ema, hw_ema, verdict, rh_mean, rh_n)
                 out_t.append(tick)
                 out_h.append(h_ema.copy())
                 out_m.append(np.where(n_est > 0, ms_est, np.nan))
@@ -378,7 +378,8 @@ class FloatEstimator:
 
     def _states(self, tick: int, rough_hold: np.ndarray, stop_frac: np.ndarray,
                 n_est: np.ndarray, ms_est: np.ndarray, vrms: np.ndarray, conf: np.ndarray,
-                h_ema: np.ndarray, hw_ema: np.ndarray, verdict: list[int]) -> list[int]:
+                h_ema: np.ndarray, hw_ema: np.ndarray, verdict: list[int],
+                rh_mean: np.ndarray, rh_n: np.ndarray) -> list[int]:
         cal = self.cal
         out = []
         worn, okv = cal.worn_q15 / 32768.0, cal.ok_q15 / 32768.0
@@ -414,7 +415,8 @@ class FloatEstimator:
                     v = OK
                 verdict[c] = v
                 s = v
-                if v != WORN and ms_est[c] < cal.ms_min_kg[c]:
+                if v != WORN and (ms_est[c] < cal.ms_min_kg[c] or (
+                        rh_n[c] >= cal.rh_min_samples and rh_mean[c] >= cal.rh_max_raw[c])):
                     s = NO_VERDICT_LOAD
             out.append(s)
         return out

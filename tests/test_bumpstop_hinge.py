@@ -11,18 +11,22 @@ from __future__ import annotations
 
 import dataclasses
 
+import pytest
+
 from ecu.calibration_io import load_calibration
 from ecu.core.calibration import Calibration
 from ecu.core.estimator import NO_VERDICT_LOAD, OK, WORN, DamperEstimator
 from plant.scenario import Scenario
 from plant.sim import SimResult, run
 from tests.estimator_drive import drive
+from tools.evaluation.ecurun import run_ecu
 
 CAL = load_calibration()
 LSB_M = 0.00005
 CONTACT_RAW = round(0.027 / LSB_M)  # 540
 NEAR_RAW = round(0.010 / LSB_M)  # 200
 FS = 200
+HEAVY_TRUTH = (0.7, 1.0, 0.9, 0.9)
 
 
 def _settled(mean_raw: int, held_raw: int) -> DamperEstimator:
@@ -74,19 +78,26 @@ def _final(r: SimResult, cal: Calibration) -> tuple[list[float], list[int]]:
     return [h / 32768.0 for h in est.h_ema_q15], list(est.state)
 
 
-def test_a_heavy_front_on_its_stop_is_read_at_its_true_health_with_the_hinge() -> None:
+@pytest.fixture(scope="module")
+def heavy_fronts() -> SimResult:
+    return run(Scenario(road_class="C", speed_kph=60.0, duration_s=240.0, seed=1, model="full",
+                        sensor="mems", health=HEAVY_TRUTH, friction_n=50.0,
+                        load_kg=(650.0, 650.0, 480.0, 480.0)))
+
+
+def test_a_heavy_front_on_its_stop_is_read_at_its_true_health_with_the_hinge(
+        heavy_fronts: SimResult) -> None:
     """650 kg fronts rest at their soft bumpstop's first contact (29 mm of nominal static
     travel on the 28 N/mm spring from the 566 kg design, against 27 mm free travel; the
     ride means settle at 26.3 and 27.2 mm). Without the hinge the stop stiffens the spring
     term: both fronts read low (0.64 and 0.84 for 0.7 and 1.0), the load reads light and
     neither gets a verdict. With it: within 0.08 of the truth (FL reads 0.77, on the safe
-    side), FL (0.7) a service damper, FR (1.0) OK. (FL's ride mean settles 0.7 mm short of
-    the contact, so it is judged at its load estimate, not at the heaviest load as a corner
-    on its stop is.)"""
-    truth = (0.7, 1.0, 0.9, 0.9)
-    r = run(Scenario(road_class="C", speed_kph=60.0, duration_s=240.0, seed=1, model="full",
-                     sensor="mems", health=truth, friction_n=50.0,
-                     load_kg=(650.0, 650.0, 480.0, 480.0)))
+    side), FL (0.7) a service damper. FR (1.0) gets no verdict, not OK: both ride means lie
+    beyond rh_max_raw (24 mm), where a corner is judged only for WORN. (FL's ride mean
+    settles 0.7 mm short of the contact, so it is judged at its load estimate, not at the
+    heaviest load as a corner on its stop is.)"""
+    r = heavy_fronts
+    truth = HEAVY_TRUTH
     h_on, st_on = _final(r, CAL)
     h_off, st_off = _final(r, dataclasses.replace(CAL, rh_hinge_q8x_per_raw=0))
     for c in (0, 1):
@@ -94,9 +105,23 @@ def test_a_heavy_front_on_its_stop_is_read_at_its_true_health_with_the_hinge() -
         assert h_off[c] - truth[c] < -0.05, (c, h_off)
         assert st_off[c] == NO_VERDICT_LOAD
     assert h_off[1] - truth[1] < -0.12
-    assert st_on[0] == WORN and st_on[1] == OK
+    assert st_on[0] == WORN and st_on[1] == NO_VERDICT_LOAD
     # the rear axle has no corner near its stop: the same estimate either way
     assert h_on[2:] == h_off[2:]
+
+
+def test_a_healthy_front_at_its_stop_gets_no_verdict_and_no_load_dtc(
+        heavy_fronts: SimResult) -> None:
+    """Through the whole core (estimator and DTC manager): the healthy 650 kg front, its ride
+    mean beyond rh_max_raw, is never reported OK, and its reading light is the stop's doing,
+    not a load fault: no load DTC. The worn front gets its service damper; the 480 kg rear
+    corners (h = 0.9), far from their stops, are reported OK."""
+    trace = run_ecu(heavy_fronts)
+    assert not (trace.state[:, 1] == OK).any()
+    assert (trace.state[-60:, 1] == NO_VERDICT_LOAD).all()
+    assert trace.load_dtc_confirmed is not None and not trace.load_dtc_confirmed.any()
+    assert trace.damper_dtc_status[-1, 0] & 0x08  # confirmedDTC
+    assert (trace.state[-1, 2:] == OK).all()
 
 
 def test_ride_heights_reading_compressed_give_no_false_service_damper() -> None:

@@ -414,6 +414,12 @@ class DamperEstimator:
         d = self.rh_held_s16[c] - contact
         return d if d > 0 else 0
 
+    def _rh_past_load_range(self, c: int) -> bool:
+        """The settled ride mean of corner ``c`` lies at or beyond rh_max_raw: in the stop's
+        transition or on it, where the ride height gives no load."""
+        return (self.rh_n_u16[c] >= self.cal.rh_min_samples
+                and self._rh_mean_raw(c) >= self.cal.rh_max_raw[c])
+
     def _rh_on_stop(self, c: int) -> bool:
         """The settled ride mean of corner ``c`` lies at or beyond the stop's first contact."""
         return (self.rh_n_u16[c] >= self.cal.rh_min_samples
@@ -560,8 +566,7 @@ class DamperEstimator:
         for c in range(N_CORNERS):
             sf = self.stop_frac_q15[c]
             rough = self.rough_hold[c] or sf > cal.rough_stop_frac_q15
-            load_out = self.n_est[c] and (self.ms_est_kg[c] < cal.ms_stiff_min_kg[c]
-                                          or self.ms_est_kg[c] > cal.ms_max_kg[c])
+            load_out = self._load_out(c)
             if self.ticks < cal.warmup_ticks:
                 s = INIT
             elif rough:
@@ -595,9 +600,24 @@ class DamperEstimator:
                     v = OK
                 self.verdict[c] = v
                 s = v
-                if v != WORN and self.ms_est_kg[c] < cal.ms_min_kg[c]:
-                    s = NO_VERDICT_LOAD  # stiffened: a worn verdict or none, never OK
+                if v != WORN and (self.ms_est_kg[c] < cal.ms_min_kg[c]
+                                  or self._rh_past_load_range(c)):
+                    # stiffened, or resting at its stop (where hinge and spring terms can
+                    # hardly be told apart): a worn verdict or none, never OK
+                    s = NO_VERDICT_LOAD
             self.state[c] = s
+
+    def _load_out(self, c: int) -> bool:
+        """The load estimate of corner ``c`` lies outside the calibrated range."""
+        cal = self.cal
+        return bool(self.n_est[c]) and (self.ms_est_kg[c] < cal.ms_stiff_min_kg[c]
+                                        or self.ms_est_kg[c] > cal.ms_max_kg[c])
+
+    def load_implausible(self, c: int) -> bool:
+        """NO_VERDICT_LOAD for a load fault: out of range, or reading light on a corner
+        whose ride height does not explain it (a corner at its stop reads light by physics)."""
+        return self.state[c] == NO_VERDICT_LOAD and (
+            self._load_out(c) or not self._rh_past_load_range(c))
 
     # ------------------------------------------------------------------ outputs
     def vrel_rms_raw(self, c: int) -> int:

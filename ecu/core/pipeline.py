@@ -99,7 +99,7 @@ class EcuCore:
                 elif s == OK:
                     damper[c] = _PP
                 if est.n_est[c]:
-                    load[c] = _PF if s == NO_VERDICT_LOAD else _PP
+                    load[c] = _PF if est.load_implausible(c) else _PP
         self.dtc.step(damper, sensors, load)
         corners = []
         for c in range(4):
