@@ -27,11 +27,11 @@ WORN_MAX = 0.75  # true health <= this: must be detected
 VERDICT_WINDOW_S = 30.0  # the verdict is the state held most in the last 30 s
 SERIES_EVERY_S = 1.0  # time-resolved series resolution
 VERDICTS = ("ok", "service", "not enough excitation", "road too rough", "worn, not confirmed",
-            "load out of range", "sensor fault", "learning")
+            "no verdict (load)", "sensor fault", "learning")
 TRUTH_CLASSES = ("healthy (h >= 0.9)", "marginal (0.75 < h < 0.9)", "worn (h <= 0.75)")
 _VERDICT_OF_STATE = {"OK": "ok", "WORN": "worn, not confirmed",
                      "NOT_ENOUGH_EXCITATION": "not enough excitation",
-                     "ROAD_TOO_ROUGH": "road too rough", "NO_VERDICT_LOAD": "load out of range",
+                     "ROAD_TOO_ROUGH": "road too rough", "NO_VERDICT_LOAD": "no verdict (load)",
                      "SENSOR_FAULT": "sensor fault", "INIT": "learning", "LEARNING": "learning"}
 
 
