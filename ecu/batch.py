@@ -456,6 +456,12 @@ def _isqrt(x):
     return res
 
 
+@njit(cache=True, inline="always")
+def _rh_at_nb(c4, c, limit, n_min, shift):
+    """DamperEstimator._rh_settled_at on cnt4 rows 16 (rh_acc) and 17 (rh_n)."""
+    return c4[17, c] >= n_min and _rsr(c4[16, c], shift) >= limit
+
+
 @njit(cache=True)
 def _ride_nb(c4, c, r, k, cal_rem, nj, fade, fade_recip):
     """DamperEstimator._ride on cnt4 rows 16 (rh_acc) and 17 (rh_n); the jacking table in
@@ -576,8 +582,7 @@ def _solve_nb(ax, rr, ry, cnt2, cnt4, vms, sat, cs, cal_rem, flag):
             if m_rh:
                 floor = (m_rh * cs[33] + (1 << 14)) >> 15
                 ref = (m_rh * cs[34] + (1 << 14)) >> 15
-            elif (c4[17, c] >= cs[31] and _rsr(c4[16, c], cs[32]) >= cal_rem[13, c]
-                  and ref < cs[27 + c]):
+            elif _rh_at_nb(c4, c, cal_rem[13, c], cs[31], cs[32]) and ref < cs[27 + c]:
                 ref = cs[27 + c]  # resting on the soft stop: the stiff reference
             hw = _raise_to_load(hq, ref, ms_kg, st, c)
             hq = _raise_to_load(hq, floor, ms_kg, st, c)
@@ -944,8 +949,8 @@ def _kernel(k, phase, t_end, body_in, wheel_in, ok_in, ride_in, fresh_in,
                     vd = 2
                 cnt4[12, c] = vd
                 s = vd
-                if vd != 3 and (cnt4[8, c] < cal_rem[5, c] or (
-                        cnt4[17, c] >= rh_min_n and _rsr(cnt4[16, c], rh_shift) >= cal_rem[14, c])):
+                if vd != 3 and (cnt4[8, c] < cal_rem[5, c]
+                                or _rh_at_nb(cnt4, c, cal_rem[14, c], rh_min_n, rh_shift)):
                     s = 7  # stiffened, or at its stop (ride mean >= rh_max): WORN or none
             cnt4[13, c] = s
         # ---- EcuCore.step: window-end reports, DTC manager, outputs
@@ -962,8 +967,7 @@ def _kernel(k, phase, t_end, body_in, wheel_in, ok_in, ride_in, fresh_in,
                 ld = 1  # DamperEstimator.load_implausible
                 if cnt4[13, c] == 7 and (
                         cnt4[8, c] < cal_rem[10, c] or cnt4[8, c] > cal_rem[6, c]
-                        or cnt4[17, c] < rh_min_n
-                        or _rsr(cnt4[16, c], rh_shift) < cal_rem[14, c]):
+                        or not _rh_at_nb(cnt4, c, cal_rem[14, c], rh_min_n, rh_shift)):
                     ld = 2
                 _report(36 + c, ld, ign, status, deb, failed, healing, aging, dcfg)
         if window_end:

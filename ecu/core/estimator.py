@@ -414,16 +414,19 @@ class DamperEstimator:
         d = self.rh_held_s16[c] - contact
         return d if d > 0 else 0
 
+    def _rh_settled_at(self, c: int, limit_raw: int) -> bool:
+        """The settled ride mean of corner ``c`` (rh_min_samples values) is >= limit_raw."""
+        return (self.rh_n_u16[c] >= self.cal.rh_min_samples
+                and self._rh_mean_raw(c) >= limit_raw)
+
     def _rh_past_load_range(self, c: int) -> bool:
         """The settled ride mean of corner ``c`` lies at or beyond rh_max_raw: in the stop's
         transition or on it, where the ride height gives no load."""
-        return (self.rh_n_u16[c] >= self.cal.rh_min_samples
-                and self._rh_mean_raw(c) >= self.cal.rh_max_raw[c])
+        return self._rh_settled_at(c, self.cal.rh_max_raw[c])
 
     def _rh_on_stop(self, c: int) -> bool:
         """The settled ride mean of corner ``c`` lies at or beyond the stop's first contact."""
-        return (self.rh_n_u16[c] >= self.cal.rh_min_samples
-                and self._rh_mean_raw(c) >= self.cal.rh_contact_raw[c])
+        return self._rh_settled_at(c, self.cal.rh_contact_raw[c])
 
     def _rh_mean_raw(self, c: int) -> int:
         """The ride-height mean (raw counts, rounded) of corner ``c``."""
