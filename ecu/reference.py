@@ -231,6 +231,11 @@ class FloatEstimator:
         h = np.where(on, np.maximum(held - contact, 0.0), 0.0) * cal.rh_hinge_q8x_per_raw
         return np.stack([self._band(h[:, 0] + h[:, 1]), self._band(h[:, 2] + h[:, 3])], 1)
 
+    def _rh_settled_at(self, c: int, rh_mean: np.ndarray, rh_n: np.ndarray,
+                       limit_raw: float) -> bool:
+        """DamperEstimator._rh_settled_at: the settled ride mean of ``c`` is >= limit_raw."""
+        return bool(rh_n[c] >= self.cal.rh_min_samples and rh_mean[c] >= limit_raw)
+
     def _ride_load_kg(self, c: int, rh_mean: np.ndarray, rh_n: np.ndarray,
                       ms_est: float) -> float:
         """The ride-height load through the nominal static curve, 0.0 when not usable."""
@@ -342,7 +347,7 @@ class FloatEstimator:
                         if m_rh:
                             floor = m_rh * cal.rh_floor_q15 / 32768.0
                             ref = m_rh * cal.rh_ref_q15 / 32768.0
-                        elif rh_n[c] >= cal.rh_min_samples and rh_mean[c] >= cal.rh_contact_raw[c]:
+                        elif self._rh_settled_at(c, rh_mean, rh_n, cal.rh_contact_raw[c]):
                             ref = max(ref, float(cal.ms_worn_ref_stiff_kg[c]))
                         if 0.0 < ms_est[c] < ref:
                             hw = min(hq * ref / ms_est[c], 65535 / 32768.0)
@@ -415,8 +420,8 @@ class FloatEstimator:
                     v = OK
                 verdict[c] = v
                 s = v
-                if v != WORN and (ms_est[c] < cal.ms_min_kg[c] or (
-                        rh_n[c] >= cal.rh_min_samples and rh_mean[c] >= cal.rh_max_raw[c])):
+                if v != WORN and (ms_est[c] < cal.ms_min_kg[c]
+                                  or self._rh_settled_at(c, rh_mean, rh_n, cal.rh_max_raw[c])):
                     s = NO_VERDICT_LOAD
             out.append(s)
         return out
