@@ -29,6 +29,7 @@ the car, not the ECU:
   displacement regressor: what an end-of-line sensitivity trim would be worth.
 - `no-friction`: the runs without strut friction (`friction_n` = 0).
 - `trimmed-no-friction`: both.
+- `ride-no-extra-noise`: `no-extra-noise` with the ride-height sensors kept.
 """
 
 from __future__ import annotations
@@ -50,6 +51,7 @@ _CAR_CHANGES: dict[str, dict[str, Any]] = {
     "trimmed-sensors": {"sensor": "mems-trimmed"},
     "no-friction": {"friction_n": 0.0},
     "trimmed-no-friction": {"sensor": "mems-trimmed", "friction_n": 0.0},
+    "ride-no-extra-noise": {"extra_noise_counts": 0.0},
 }
 VARIANTS = ("calibrated", "no-ride-height", "true-load", "true-load-any", "no-extra-noise",
             *_CAR_CHANGES)

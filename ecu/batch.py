@@ -496,10 +496,10 @@ def _ride_nb(c4, c, r, k, cal_rem, nj, fade, fade_recip):
 
 
 @njit(cache=True)
-def _ride_load_nb(c4, c, cs, cal_rem):
-    """DamperEstimator.ride_load_kg (cs 31-35: rh_min_samples rh_ema_shift rh_floor rh_ref
-    rh_vs_est_min, 36: rh_lr_max; cal_rem rows 11-14: kg per raw, stop kg per raw, contact,
-    max)."""
+def _ride_load_nb(c4, c, cs, cal_rem, vs_est):
+    """DamperEstimator.ride_load_kg when vs_est, else ride_static_load_kg (cs 31-35:
+    rh_min_samples rh_ema_shift rh_floor rh_ref rh_vs_est_min, 36: rh_lr_max; cal_rem rows
+    11-14: kg per raw, stop kg per raw, contact, max)."""
     p = c ^ 1
     if c4[17, c] < cs[31] or c4[17, p] < cs[31]:
         return 0
@@ -515,7 +515,7 @@ def _ride_load_nb(c4, c, cs, cal_rem):
     if m < cal_rem[5, c] or m > 0x7FFF:
         return 0
     ms = c4[8, c]
-    if ms >= cal_rem[5, c] and (m << 15) < ms * cs[35]:
+    if vs_est and ms >= cal_rem[5, c] and (m << 15) < ms * cs[35]:
         return 0
     return m
 
@@ -578,7 +578,8 @@ def _solve_nb(ax, rr, ry, cnt2, cnt4, vms, sat, cs, cal_rem, flag):
             c4[8, c] = ms_kg
             ref = cs[20 + c] if ms_kg >= cal_rem[5, c] else cs[27 + c]
             floor = cs[16 + c]
-            m_rh = _ride_load_nb(c4, c, cs, cal_rem)
+            m_static = _ride_load_nb(c4, c, cs, cal_rem, False)
+            m_rh = _ride_load_nb(c4, c, cs, cal_rem, True) if m_static else 0
             if m_rh:
                 floor = (m_rh * cs[33] + (1 << 14)) >> 15
                 ref = (m_rh * cs[34] + (1 << 14)) >> 15
@@ -586,7 +587,7 @@ def _solve_nb(ax, rr, ry, cnt2, cnt4, vms, sat, cs, cal_rem, flag):
                 ref = cs[27 + c]  # resting on the soft stop: the stiff reference
             hw = _raise_to_load(hq, ref, ms_kg, st, c)
             hq = _raise_to_load(hq, floor, ms_kg, st, c)
-            hq = _lower_to_load(hq, m_rh, ms_kg, st, c)
+            hq = _lower_to_load(hq, m_static, ms_kg, st, c)
             c4[3, c] = hq
             if c4[7, c] == 0:
                 c4[9, c] = ms_kg

@@ -8,14 +8,18 @@ reads light must not turn a healthy damper into a "service damper".
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from ecu.calibration_io import load_calibration
 from ecu.core.estimator import WORN
+from plant.batch import run_batch
 from plant.scenario import Scenario
 from plant.sim import SimResult, run
 from tests.estimator_drive import drive
+from tools.evaluation.campaign import ecu_view, select, suite_runs
 
 CAL = load_calibration()
 FS = 200
@@ -64,3 +68,20 @@ def test_both_ride_heights_of_an_axle_reading_light_give_no_false_service_damper
                      sensor="mems", health=(0.9, 0.9, 0.9, 0.9),
                      load_kg=(620.0, 620.0, 526.0, 526.0), friction_n=100.0))
     assert not (_states(r, -700) == WORN).any()
+
+
+def test_a_load_estimate_reading_heavy_brings_the_reported_health_down_to_the_ride_load() -> None:
+    """Campaign run full-116 (class C stop-and-go, MEMS sensors), cut to 200 s: the light
+    547 kg front FL (h = 1.0) reads its load 7 % heavy, and h with it, by more than the
+    references trust a lighter ride height (rh_vs_est_min_q15). The reported health still
+    comes down by ride load / load estimate (with the previous rule it read 1.069); the
+    WORN decision's health is not lowered."""
+    spec = dataclasses.replace(select(suite_runs("full"), ["full-116"])[0], duration_s=200.0)
+    assert spec.load_front_kg == 547.0 and spec.health[0] == 1.0
+    est = drive(ecu_view(spec, run_batch([spec.scenario()], workers=1)[0]), CAL, 0)[0]
+    static = est.ride_static_load_kg(0)
+    assert static == pytest.approx(spec.load_front_kg, rel=0.02)
+    assert est.ms_est_kg[0] * CAL.rh_vs_est_min_q15 > static << 15  # ...
+    assert est.ride_load_kg(0) == 0  # ... so the references do not use it
+    assert est.h_ema_q15[0] / 32768 == pytest.approx(1.0, abs=0.02)
+    assert est.hw_ema_q15[0] - est.h_ema_q15[0] > 0.05 * 32768

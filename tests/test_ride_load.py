@@ -88,6 +88,8 @@ def test_no_load_before_enough_values_nor_in_the_hard_stage_nor_implausibly_ligh
     est = _settled((0, 0, 0, 0))
     est.ms_est_kg[0] = 620
     assert est.ride_load_kg(0) == 0
+    # ... for the references; the reported health still comes down to it
+    assert est.ride_static_load_kg(0) == pytest.approx(VD.ms_design_kg[0], abs=1.0)
     est.ms_est_kg[0] = 590
     assert est.ride_load_kg(0) == pytest.approx(VD.ms_design_kg[0], abs=1.0)
 

@@ -433,10 +433,21 @@ class DamperEstimator:
         return rshift_round(self.rh_acc_s32[c], self.cal.rh_ema_shift)
 
     def ride_load_kg(self, c: int) -> int:
+        """The corner load the ride height gives, where the WORN references may use it:
+        `ride_static_load_kg`, or 0 when it is lighter than a clean load estimate allows
+        (stiffening only lowers that estimate, so a ride height reading much lighter than
+        it points at the sensor)."""
+        m = self.ride_static_load_kg(c)
+        ms = self.ms_est_kg[c]
+        if m and ms >= self.cal.ms_min_kg[c] and (m << 15) < ms * self.cal.rh_vs_est_min_q15:
+            return 0
+        return m
+
+    def ride_static_load_kg(self, c: int) -> int:
         """The corner load the ride height gives through the nominal static curve (spring,
         plus the soft bumpstop stage beyond rh_contact_raw), or 0 when it is not usable (too
-        few values, travel at or beyond rh_max_raw, below ms_min_kg, lighter than a clean
-        load estimate allows, or implausible against the other corner of the axle)."""
+        few values, travel at or beyond rh_max_raw, below ms_min_kg, or implausible against
+        the other corner of the axle)."""
         cal = self.cal
         p = c ^ 1  # the axle partner
         if self.rh_n_u16[c] < cal.rh_min_samples or self.rh_n_u16[p] < cal.rh_min_samples:
@@ -450,9 +461,6 @@ class DamperEstimator:
         if d > 0:
             m += (d * cal.rh_stop_kg_per_raw_q16[c] + (1 << 15)) >> 16
         if m < cal.ms_min_kg[c] or m > 0x7FFF:
-            return 0
-        ms = self.ms_est_kg[c]
-        if ms >= cal.ms_min_kg[c] and (m << 15) < ms * cal.rh_vs_est_min_q15:
             return 0
         return m
 
@@ -524,7 +532,8 @@ class DamperEstimator:
             ref = cal.ms_worn_ref_kg[c] if ms_kg >= cal.ms_min_kg[c] else (
                 cal.ms_worn_ref_stiff_kg[c])
             floor = cal.ms_floor_kg[c]
-            m_rh = self.ride_load_kg(c)
+            m_static = self.ride_static_load_kg(c)
+            m_rh = self.ride_load_kg(c) if m_static else 0
             if m_rh:
                 floor = (m_rh * cal.rh_floor_q15 + (1 << 14)) >> 15
                 ref = (m_rh * cal.rh_ref_q15 + (1 << 14)) >> 15
@@ -537,8 +546,9 @@ class DamperEstimator:
             hq = _raise_to_load(hq, floor, ms_kg)
             # Sensor noise in the spring regressor shrinks theta_X, so the load estimate and
             # h read high together: with a ride-height load, the reported h comes down by
-            # the same factor. It stays <= hw, so the WORN decision is unchanged.
-            hq = _lower_to_load(hq, m_rh, ms_kg)
+            # the same factor, also where the references distrust that load (however much
+            # lighter it reads). It stays <= hw, so the WORN decision is unchanged.
+            hq = _lower_to_load(hq, m_static, ms_kg)
             self.health_q15[c] = hq
             if self.n_est[c] == 0:
                 self.ms_gate_kg[c] = ms_kg
