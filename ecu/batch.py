@@ -84,6 +84,17 @@ def _raise_to_load(h_q15, load_kg, ms_kg, st, c):
 
 
 @njit(cache=True, inline="always")
+def _raise_share_to_load(h_q15, load_kg, ms_kg, share_q15, st, c):
+    """estimator._raise_share_to_load: h * (1 + share * (load / ms - 1)) when 0 < ms < load."""
+    if not 0 < ms_kg < load_kg:
+        return h_q15
+    f_q15 = _div_sat32(load_kg, ms_kg, 15, st, c, False)
+    f_q15 = 32768 + ((share_q15 * (f_q15 - 32768) + (1 << 14)) >> 15)
+    h_q15 = (h_q15 * f_q15 + (1 << 14)) >> 15
+    return 65535 if h_q15 > 65535 else h_q15
+
+
+@njit(cache=True, inline="always")
 def _lower_to_load(h_q15, load_kg, ms_kg, st, c):
     """estimator._lower_to_load: h * load / ms (Q15 factor, rounded) when 0 < load < ms."""
     if not 0 < load_kg < ms_kg:
@@ -526,8 +537,8 @@ def _solve_nb(ax, rr, ry, cnt2, cnt4, vms, sat, cs, cal_rem, flag):
     cs: forget_shift ridge period period_recip_q23 conf_data_q30 conf_spread_q30
     h_ema_shift conf_ticks_full, then per corner health_gain ms_gain ms_floor ms_worn_ref,
     the bush coefficients (24-26), per corner ms_worn_ref_stiff (27-30), the ride-height
-    words (31-36, see _ride_load_nb); cal_rem: the kernel's per-corner table (ms_min row
-    5, ms_design row 7, ride height rows 11-14)."""
+    words (31-36, see _ride_load_nb), rh_ref_share (37), rough_stop_frac (38); cal_rem:
+    the kernel's per-corner table (ms_min row 5, ms_design row 7, ride height rows 11-14)."""
     kf = cs[0]
     ridge = cs[1]
     period = cs[2]
@@ -585,7 +596,10 @@ def _solve_nb(ax, rr, ry, cnt2, cnt4, vms, sat, cs, cal_rem, flag):
                 ref = (m_rh * cs[34] + (1 << 14)) >> 15
             elif _rh_at_nb(c4, c, cal_rem[13, c], cs[31], cs[32]) and ref < cs[27 + c]:
                 ref = cs[27 + c]  # resting on the soft stop: the stiff reference
-            hw = _raise_to_load(hq, ref, ms_kg, st, c)
+            if m_rh and c4[2, c] <= cs[38]:
+                hw = _raise_share_to_load(hq, ref, ms_kg, cs[37], st, c)
+            else:
+                hw = _raise_to_load(hq, ref, ms_kg, st, c)
             hq = _raise_to_load(hq, floor, ms_kg, st, c)
             hq = _lower_to_load(hq, m_static, ms_kg, st, c)
             c4[3, c] = hq
@@ -1045,7 +1059,8 @@ class BatchEcu:
                             cal.bush_b0_q30, cal.bush_b1_q30, cal.bush_na1_q30,
                             *cal.ms_worn_ref_stiff_kg, cal.rh_min_samples,
                             cal.rh_ema_shift, cal.rh_floor_q15, cal.rh_ref_q15,
-                            cal.rh_vs_est_min_q15, cal.rh_lr_max_raw],
+                            cal.rh_vs_est_min_q15, cal.rh_lr_max_raw,
+                            cal.rh_ref_share_q15, cal.rough_stop_frac_q15],
                            dtype=np.int64)
         self.flag = np.zeros(1, dtype=np.int64)
         self.python_solves = 0  # window ends that needed the streaming (Python) solve

@@ -85,6 +85,11 @@ class VehicleData:
     rh_min_samples: int = 1500
     rh_floor: float = 0.92
     rh_ref: float = 1.0
+    # WORN health of a corner whose load estimate reads light (and that rarely nears its
+    # stop): h_raw * (1 + share * (ref / ms_est - 1)). Over the full suite's valid solves
+    # h_raw / h ~ (ms_est / m)^0.79 (docs/estimator.md, "The WORN health: part of the
+    # rescaling"); 0.8 with the second simulator's stress grids at 0 false
+    rh_ref_share: float = 0.8
     rh_max_m: float = 0.024
     rh_vs_est_min: float = 0.9375
     rh_lr_max_m: float = 0.015  # left-right ride-height difference still plausible
@@ -266,6 +271,7 @@ def design(vd: VehicleData | None = None) -> Calibration:
             vd.rh_max_m / vd.ride_height_lsb_m)) for _ in range(4)),
         rh_floor_q15=int(round(vd.rh_floor * 32768)),
         rh_ref_q15=int(round(vd.rh_ref * 32768)),
+        rh_ref_share_q15=int(round(vd.rh_ref_share * 32768)),
         rh_vs_est_min_q15=int(round(vd.rh_vs_est_min * 32768)),
         rh_lr_max_raw=int(round(vd.rh_lr_max_m / vd.ride_height_lsb_m)),
         rh_jack_v_q8v=tuple(int(x) for x in jack_v),

@@ -352,8 +352,12 @@ class FloatEstimator:
                             ref = m_rh * cal.rh_ref_q15 / 32768.0
                         elif self._rh_settled_at(c, rh_mean, rh_n, cal.rh_contact_raw[c]):
                             ref = max(ref, float(cal.ms_worn_ref_stiff_kg[c]))
+                        share = (cal.rh_ref_share_q15 / 32768.0
+                                 if m_rh and stop_frac[c] <= cal.rough_stop_frac_q15 / 32768.0
+                                 else 1.0)
                         if 0.0 < ms_est[c] < ref:
-                            hw = min(hq * ref / ms_est[c], 65535 / 32768.0)
+                            hw = min(hq * (1.0 + share * (ref / ms_est[c] - 1.0)),
+                                     65535 / 32768.0)
                         if 0.0 < ms_est[c] < floor:
                             hq = min(hq * floor / ms_est[c], 65535 / 32768.0)
                         if 0.0 < m_static < ms_est[c]:

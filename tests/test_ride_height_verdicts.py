@@ -85,3 +85,25 @@ def test_a_load_estimate_reading_heavy_brings_the_reported_health_down_to_the_ri
     assert est.ride_load_kg(0) == 0  # ... so the references do not use it
     assert est.h_ema_q15[0] / 32768 == pytest.approx(1.0, abs=0.02)
     assert est.hw_ema_q15[0] - est.h_ema_q15[0] > 0.05 * 32768
+
+
+def test_the_worn_health_takes_part_of_the_ride_load_factor_closer_to_the_truth() -> None:
+    """150 N strut friction on class B at 80 km/h (design loads, no stop contact): the
+    friction stiffens the spring term, so every load estimate reads 8-12 % light, but it
+    also adds to the damper term, so h reads less light than that. The WORN health raised by
+    rh_ref_share_q15 of the ride-load factor lies closer to each corner's true health than
+    the full rescaling (share 1) does; the healthy corners are never WORN, the worn ones are
+    in most of the last 100 s."""
+    r = run(Scenario(road_class="B", speed_kph=80.0, duration_s=200.0, seed=3, model="full",
+                     sensor="mems", health=(0.9, 0.75, 0.75, 0.9), friction_n=150.0))
+    truth = (0.9, 0.75, 0.75, 0.9)
+    est, states = drive(r, CAL, 0, FS)
+    full = drive(r, dataclasses.replace(CAL, rh_ref_share_q15=32768), 0, FS)[0]
+    assert CAL.rh_ref_share_q15 < 32768
+    for c in range(4):
+        assert est.ride_load_kg(c) > est.ms_est_kg[c] * 1.05  # the load estimate reads light
+        assert est.stop_frac_q15[c] <= CAL.rough_stop_frac_q15  # no stop contacts
+        err = abs(est.hw_ema_q15[c] / 32768 - truth[c])
+        assert err < abs(full.hw_ema_q15[c] / 32768 - truth[c]) - 0.005
+    assert not (states[:, [0, 3]] == WORN).any()
+    assert (states[-100:, [1, 2]] == WORN).mean(axis=0).min() > 0.6

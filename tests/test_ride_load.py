@@ -238,3 +238,24 @@ def test_an_impossible_jacking_table_is_rejected() -> None:
                                        *cal.rh_jack_force_cn[4:]))
     with pytest.raises(ValueError, match="rh_jack_v_q8v"):
         replace(cal, rh_jack_v_q8v=(1, *cal.rh_jack_v_q8v[1:]))
+
+
+# ---- the WORN health's share of the ride-load rescaling ------------------------------
+@pytest.mark.parametrize("h_q15,load_kg,ms_kg", [(26214, 566, 430), (29491, 480, 455),
+                                                   (19661, 640, 300), (32768, 566, 566),
+                                                   (30000, 500, 560), (60000, 700, 350)])
+@pytest.mark.parametrize("share", [0.8, 1.0, 0.5])
+def test_the_worn_health_gets_its_share_of_the_load_factor(h_q15: int, load_kg: int,
+                                                            ms_kg: int, share: float) -> None:
+    """h * (1 + share * (load / ms - 1)) where the load estimate reads light, else h; the
+    full share is the plain rescaling h * load / ms. Saturates to u16. Against the real
+    formula (Q15 rounding: a few counts)."""
+    from ecu.core.estimator import _raise_share_to_load, _raise_to_load
+
+    share_q15 = round(share * 32768)
+    got = _raise_share_to_load(h_q15, load_kg, ms_kg, share_q15)
+    factor = 1.0 + share * (load_kg / ms_kg - 1.0) if ms_kg < load_kg else 1.0
+    assert got == pytest.approx(min(h_q15 * factor, 65535), abs=3)
+    if share_q15 == 32768:
+        assert got == _raise_to_load(h_q15, load_kg, ms_kg)
+    assert h_q15 <= got <= max(h_q15, _raise_to_load(h_q15, load_kg, ms_kg))

@@ -103,6 +103,11 @@ class Calibration:
     rh_max_raw: tuple[int, int, int, int]
     rh_floor_q15: int
     rh_ref_q15: int
+    # Share of that reference's rescaling the WORN health gets when the load estimate reads
+    # light, where the corner's near-stop fraction is at most rough_stop_frac_q15 (32768:
+    # all of it): what stiffens the spring term (friction, stop contacts) also adds to the
+    # damper term, so h reads less light than the load estimate
+    rh_ref_share_q15: int
     # plausibility: where the spring term is clean (load estimate >= ms_min_kg, which
     # stiffening can only lower), a ride-height load below ms_est * rh_vs_est_min_q15 is
     # not used (a sensor reading light would lower the WORN reference); nor is one below
@@ -179,6 +184,8 @@ class Calibration:
                                                            "rh_vs_est_min_q15")):
             raise ValueError("calibration rh_floor_q15, rh_ref_q15 and rh_vs_est_min_q15 "
                              "must be 1..65535")
+        if not 0 < self.rh_ref_share_q15 <= 32768:
+            raise ValueError("calibration rh_ref_share_q15 must be 1..32768")
         for c in range(N_CORNERS):
             if not (-2048 < self.rh_contact_raw[c] <= 2047 and -2048 < self.rh_max_raw[c] <= 2047
                     and 0 < self.rh_kg_per_raw_q16[c] < 1 << 24

@@ -60,6 +60,18 @@ def _raise_to_load(h_q15: int, load_kg: int, ms_kg: int) -> int:
     return 65535 if h_q15 > 65535 else h_q15
 
 
+def _raise_share_to_load(h_q15: int, load_kg: int, ms_kg: int, share_q15: int) -> int:
+    """Health raised by `share_q15` of the way to `load_kg` when the load estimate `ms_kg`
+    is lighter: h * (1 + share * (load / ms - 1)) (Q15 factors, rounded), else h unchanged;
+    share 32768 is `_raise_to_load`. The result saturates to u16."""
+    if not 0 < ms_kg < load_kg:
+        return h_q15
+    f_q15 = div_sat(load_kg, ms_kg, 15, 32)
+    f_q15 = 32768 + ((share_q15 * (f_q15 - 32768) + (1 << 14)) >> 15)
+    h_q15 = (h_q15 * f_q15 + (1 << 14)) >> 15
+    return 65535 if h_q15 > 65535 else h_q15
+
+
 def _lower_to_load(h_q15: int, load_kg: int, ms_kg: int) -> int:
     """Health rescaled to `load_kg` when the load estimate `ms_kg` is heavier:
     h * load_kg / ms_kg (Q15 factor, rounded), else h unchanged. Only for the reported
@@ -542,7 +554,12 @@ class DamperEstimator:
                 # heavy, by an unknown amount. The hinge cleans the spring term, so the load
                 # estimate no longer reads light there; WORN is judged at the heaviest load
                 ref = cal.ms_worn_ref_stiff_kg[c]
-            hw = _raise_to_load(hq, ref, ms_kg)
+            if m_rh and self.stop_frac_q15[c] <= cal.rough_stop_frac_q15:
+                # the ride load is the corner's load; what stiffens the spring term also
+                # adds to the damper term, so h is raised by part of the load's factor
+                hw = _raise_share_to_load(hq, ref, ms_kg, cal.rh_ref_share_q15)
+            else:
+                hw = _raise_to_load(hq, ref, ms_kg)
             hq = _raise_to_load(hq, floor, ms_kg)
             # Sensor noise in the spring regressor shrinks theta_X, so the load estimate and
             # h read high together: with a ride-height load, the reported h comes down by
