@@ -1,9 +1,9 @@
 """The quick evaluation suite through the CLI, with regression thresholds.
 
 The thresholds are what the ECU achieved when they were set (quick suite, 2026-12-20,
-fourth setting, session 12: 0 false DTCs, 9 of 14 worn dampers on classes A-D detected,
-median 1.55 km, valid-estimate error p50 0.031 / p95 0.081, 32 of 56 dampers with a final
-estimate; session 11's ECU on the same suite: 9, 1.55 km, 0.032 / 0.092, 36; 2026-12-12 with
+fifth setting, session 13: 0 false DTCs, 9 of 14 worn dampers on classes A-D detected,
+median 1.55 km, valid-estimate error p50 0.030 / p95 0.066, 32 of 56 dampers with a final
+estimate; session 12's ECU: 9, 1.55 km, 0.031 / 0.081, 32; session 11's ECU on the same suite: 9, 1.55 km, 0.032 / 0.092, 36; 2026-12-12 with
 the top-mount bush term: 3 of 14, 1.55 km, 0.028 / 0.099, 29; first setting 3 of 14,
 1.1 km, 0.044 / 0.161, 19), loosened by a margin; tighten them as the estimator improves.
 About 10-100 s on 2 cores (numba caches).
@@ -35,14 +35,14 @@ def test_quick_suite_meets_regression_thresholds(tmp_path: Path) -> None:
     assert lamp["healthy_cars"] >= 1 and lamp["lamp_on"] == 0, lamp["runs"]
     det = rep["detection_target"]
     assert det["corners"] == 14
-    # Measured at 14f8e66: 9 detected, median 1.55 km, 32 corners with an estimate, p50
-    # 0.031, p95 0.081 (at bb0306f: 6, 1.85 km, 32, 0.029, 0.099).
+    # Measured at 980b576: 9 detected, median 1.55 km, 32 corners with an estimate, p50
+    # 0.030, p95 0.066 (at 14f8e66: 9, 1.55 km, 32, 0.031, 0.081).
     assert det["detected"] >= 8
     assert det["distance_p50_km"] <= 3.0
     err = rep["error_all"]
     assert err["with_estimate"] >= 28
-    assert err["samples_p50"] <= 0.04
-    assert err["samples_p95"] <= 0.09
+    assert err["samples_p50"] <= 0.035
+    assert err["samples_p95"] <= 0.075
     # Shockbench beats every thesis indicator's best threshold on false alarms.
     ecu = rep["shockbench_side_by_side"]
     worst_thesis = min(v["false_alarm"] for v in rep["thesis_indicators"].values())
