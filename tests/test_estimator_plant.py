@@ -323,8 +323,9 @@ def _campaign() -> tuple[tuple[tuple[str, float, float, float, int, float], ...]
 @pytest.mark.slow
 def test_campaign_grid_no_false_worn_and_achieved_bounds() -> None:
     """16 random runs of 200 s (classes B-D, front 500-640 kg, friction 0-150 N): no false
-    WORN; achieved on the current plant (docs/estimator.md): |h error| p95 0.069 (max
-    0.105) where OK/WORN, 17 of 37 worn corners confirmed (3 consecutive WORN windows; 24
+    WORN; achieved on the current plant (measured 2026-12-20 at 36e5510 and at 980b576
+    alike): |h error| p95 0.067 (max 0.105) where OK/WORN, 18 of 37 worn corners confirmed
+    (3 consecutive WORN windows; 24
     with the 560 / 490 kg WORN reference of before, which the second simulator showed to
     raise false alarms on heavy corners near their stop)."""
     false_worn, errors, n_confirmed, n_worn = _campaign()
@@ -334,7 +335,7 @@ def test_campaign_grid_no_false_worn_and_achieved_bounds() -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="known gap: issue target p95 <= 0.05 not met (0.069; "
+@pytest.mark.xfail(strict=True, reason="known gap: issue target p95 <= 0.05 not met (0.067; "
                    "friction 100-150 N and class D fronts, docs/estimator.md Status)")
 def test_campaign_grid_issue_error_target() -> None:
     _, errors, _, _ = _campaign()
@@ -342,7 +343,7 @@ def test_campaign_grid_issue_error_target() -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="known gap: 17/37 worn corners confirmed, target 95 %; "
+@pytest.mark.xfail(strict=True, reason="known gap: 18/37 worn corners confirmed, target 95 %; "
                    "heavy fronts and friction stiffen the spring term (NO_VERDICT_LOAD)")
 def test_campaign_grid_issue_coverage_target() -> None:
     _, _, n_confirmed, n_worn = _campaign()
