@@ -88,7 +88,7 @@ class VehicleData:
     # WORN health of a corner whose load estimate reads light (and that rarely nears its
     # stop): h_raw * (1 + share * (ref / ms_est - 1)). Over the full suite's valid solves
     # h_raw / h ~ (ms_est / m)^0.79 (docs/estimator.md, "The WORN health: part of the
-    # rescaling"); 0.8 with the second simulator's stress grids at 0 false
+    # ride-load factor"); 0.8 with the second simulator's stress grids at 0 false
     rh_ref_share: float = 0.8
     rh_max_m: float = 0.024
     rh_vs_est_min: float = 0.9375
