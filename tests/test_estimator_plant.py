@@ -325,9 +325,8 @@ def test_campaign_grid_no_false_worn_and_achieved_bounds() -> None:
     """16 random runs of 200 s (classes B-D, front 500-640 kg, friction 0-150 N): no false
     WORN; achieved on the current plant (measured 2026-12-20 at 36e5510 and at 980b576
     alike): |h error| p95 0.067 (max 0.105) where OK/WORN, 18 of 37 worn corners confirmed
-    (3 consecutive WORN windows; 24
-    with the 560 / 490 kg WORN reference of before, which the second simulator showed to
-    raise false alarms on heavy corners near their stop)."""
+    (3 consecutive WORN windows; 24 with the 560 / 490 kg WORN reference of before, which
+    the second simulator showed to raise false alarms on heavy corners near their stop)."""
     false_worn, errors, n_confirmed, n_worn = _campaign()
     assert not false_worn
     assert np.percentile(errors, 95) <= 0.07

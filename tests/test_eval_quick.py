@@ -3,9 +3,10 @@
 The thresholds are what the ECU achieved when they were set (quick suite, 2026-12-20,
 fifth setting, session 13: 0 false DTCs, 9 of 14 worn dampers on classes A-D detected,
 median 1.55 km, valid-estimate error p50 0.030 / p95 0.066, 32 of 56 dampers with a final
-estimate; session 12's ECU: 9, 1.55 km, 0.031 / 0.081, 32; session 11's ECU on the same suite: 9, 1.55 km, 0.032 / 0.092, 36; 2026-12-12 with
-the top-mount bush term: 3 of 14, 1.55 km, 0.028 / 0.099, 29; first setting 3 of 14,
-1.1 km, 0.044 / 0.161, 19), loosened by a margin; tighten them as the estimator improves.
+estimate; session 12's ECU: 9, 1.55 km, 0.031 / 0.081, 32; session 11's ECU: 9, 1.55 km,
+0.032 / 0.092, 36; 2026-12-12 with the top-mount bush term: 3 of 14, 1.55 km, 0.028 /
+0.099, 29; first setting 3 of 14, 1.1 km, 0.044 / 0.161, 19), loosened by a margin;
+tighten them as the estimator improves.
 About 10-100 s on 2 cores (numba caches).
 """
 

@@ -89,7 +89,7 @@ def test_a_load_estimate_reading_heavy_brings_the_reported_health_down_to_the_ri
 
 def test_the_worn_health_takes_part_of_the_ride_load_factor_closer_to_the_truth() -> None:
     """150 N strut friction on class B at 80 km/h (design loads, no stop contact): the
-    friction stiffens the spring term, so every load estimate reads 8-12 % light, but it
+    friction stiffens the spring term, so every load estimate reads 7-14 % light, but it
     also adds to the damper term, so h reads less light than that. The WORN health raised by
     rh_ref_share_q15 of the ride-load factor lies closer to each corner's true health than
     the full rescaling (share 1) does; the healthy corners are never WORN, the worn ones are
