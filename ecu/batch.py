@@ -507,10 +507,10 @@ def _ride_nb(c4, c, r, k, cal_rem, nj, fade, fade_recip):
 
 
 @njit(cache=True)
-def _ride_load_nb(c4, c, cs, cal_rem, vs_est):
-    """DamperEstimator.ride_load_kg when vs_est, else ride_static_load_kg (cs 31-35:
-    rh_min_samples rh_ema_shift rh_floor rh_ref rh_vs_est_min, 36: rh_lr_max; cal_rem rows
-    11-14: kg per raw, stop kg per raw, contact, max)."""
+def _ride_load_nb(c4, c, cs, cal_rem):
+    """DamperEstimator.ride_static_load_kg (cs 31-32: rh_min_samples rh_ema_shift, 36:
+    rh_lr_max; cal_rem rows 5: ms_min, 7: ms_design, 11-14: kg per raw, stop kg per raw,
+    contact, max)."""
     p = c ^ 1
     if c4[17, c] < cs[31] or c4[17, p] < cs[31]:
         return 0
@@ -525,8 +525,14 @@ def _ride_load_nb(c4, c, cs, cal_rem, vs_est):
         m += (d * cal_rem[12, c] + (1 << 15)) >> 16
     if m < cal_rem[5, c] or m > 0x7FFF:
         return 0
+    return m
+
+
+@njit(cache=True, inline="always")
+def _ride_load_trusted_nb(c4, c, m, cs, cal_rem):
+    """DamperEstimator._ride_load_trusted (cs 35: rh_vs_est_min; cal_rem row 5: ms_min)."""
     ms = c4[8, c]
-    if vs_est and ms >= cal_rem[5, c] and (m << 15) < ms * cs[35]:
+    if m and ms >= cal_rem[5, c] and (m << 15) < ms * cs[35]:
         return 0
     return m
 
@@ -537,7 +543,8 @@ def _solve_nb(ax, rr, ry, cnt2, cnt4, vms, sat, cs, cal_rem, flag):
     cs: forget_shift ridge period period_recip_q23 conf_data_q30 conf_spread_q30
     h_ema_shift conf_ticks_full, then per corner health_gain ms_gain ms_floor ms_worn_ref,
     the bush coefficients (24-26), per corner ms_worn_ref_stiff (27-30), the ride-height
-    words (31-36, see _ride_load_nb), rh_ref_share (37), rough_stop_frac (38); cal_rem:
+    words (31-36: rh_min_samples rh_ema_shift rh_floor rh_ref rh_vs_est_min rh_lr_max),
+    rh_ref_share (37), rough_stop_frac (38); cal_rem:
     the kernel's per-corner table (ms_min row 5, ms_design row 7, ride height rows 11-14)."""
     kf = cs[0]
     ridge = cs[1]
@@ -589,8 +596,8 @@ def _solve_nb(ax, rr, ry, cnt2, cnt4, vms, sat, cs, cal_rem, flag):
             c4[8, c] = ms_kg
             ref = cs[20 + c] if ms_kg >= cal_rem[5, c] else cs[27 + c]
             floor = cs[16 + c]
-            m_static = _ride_load_nb(c4, c, cs, cal_rem, False)
-            m_rh = _ride_load_nb(c4, c, cs, cal_rem, True) if m_static else 0
+            m_static = _ride_load_nb(c4, c, cs, cal_rem)
+            m_rh = _ride_load_trusted_nb(c4, c, m_static, cs, cal_rem)
             if m_rh:
                 floor = (m_rh * cs[33] + (1 << 14)) >> 15
                 ref = (m_rh * cs[34] + (1 << 14)) >> 15

@@ -236,10 +236,9 @@ class FloatEstimator:
         """DamperEstimator._rh_settled_at: the settled ride mean of ``c`` is >= limit_raw."""
         return bool(rh_n[c] >= self.cal.rh_min_samples and rh_mean[c] >= limit_raw)
 
-    def _ride_load_kg(self, c: int, rh_mean: np.ndarray, rh_n: np.ndarray,
-                      ms_est: float | None) -> float:
-        """The ride-height load through the nominal static curve, 0.0 when not usable; with
-        ms_est None, not checked against the load estimate (ride_static_load_kg)."""
+    def _ride_load_kg(self, c: int, rh_mean: np.ndarray, rh_n: np.ndarray) -> float:
+        """The ride-height load through the nominal static curve, 0.0 when not usable
+        (DamperEstimator.ride_static_load_kg)."""
         cal = self.cal
         p = c ^ 1
         if (min(rh_n[c], rh_n[p]) < cal.rh_min_samples or rh_mean[c] >= cal.rh_max_raw[c]
@@ -250,8 +249,13 @@ class FloatEstimator:
         m += max(x - cal.rh_contact_raw[c], 0.0) * cal.rh_stop_kg_per_raw_q16[c] / 65536.0
         if m < cal.ms_min_kg[c]:
             return 0.0
-        if (ms_est is not None and ms_est >= cal.ms_min_kg[c]
-                and m < ms_est * cal.rh_vs_est_min_q15 / 32768.0):
+        return m
+
+    def _ride_load_trusted(self, c: int, m: float, ms_est: float) -> float:
+        """DamperEstimator._ride_load_trusted: m, or 0.0 when lighter than a clean load
+        estimate allows."""
+        cal = self.cal
+        if ms_est >= cal.ms_min_kg[c] and m < ms_est * cal.rh_vs_est_min_q15 / 32768.0:
             return 0.0
         return m
 
@@ -345,8 +349,8 @@ class FloatEstimator:
                         ref = float(cal.ms_worn_ref_kg[c] if ms_est[c] >= cal.ms_min_kg[c]
                                     else cal.ms_worn_ref_stiff_kg[c])
                         floor = float(cal.ms_floor_kg[c])
-                        m_static = self._ride_load_kg(c, rh_mean, rh_n, None)
-                        m_rh = self._ride_load_kg(c, rh_mean, rh_n, float(ms_est[c]))
+                        m_static = self._ride_load_kg(c, rh_mean, rh_n)
+                        m_rh = self._ride_load_trusted(c, m_static, float(ms_est[c]))
                         if m_rh:
                             floor = m_rh * cal.rh_floor_q15 / 32768.0
                             ref = m_rh * cal.rh_ref_q15 / 32768.0

@@ -449,7 +449,11 @@ class DamperEstimator:
         `ride_static_load_kg`, or 0 when it is lighter than a clean load estimate allows
         (stiffening only lowers that estimate, so a ride height reading much lighter than
         it points at the sensor)."""
-        m = self.ride_static_load_kg(c)
+        return self._ride_load_trusted(c, self.ride_static_load_kg(c))
+
+    def _ride_load_trusted(self, c: int, m: int) -> int:
+        """`m` (a static ride load of corner ``c``), or 0 when it is lighter than a clean
+        load estimate allows."""
         ms = self.ms_est_kg[c]
         if m and ms >= self.cal.ms_min_kg[c] and (m << 15) < ms * self.cal.rh_vs_est_min_q15:
             return 0
@@ -545,7 +549,7 @@ class DamperEstimator:
                 cal.ms_worn_ref_stiff_kg[c])
             floor = cal.ms_floor_kg[c]
             m_static = self.ride_static_load_kg(c)
-            m_rh = self.ride_load_kg(c) if m_static else 0
+            m_rh = self._ride_load_trusted(c, m_static)
             if m_rh:
                 floor = (m_rh * cal.rh_floor_q15 + (1 << 14)) >> 15
                 ref = (m_rh * cal.rh_ref_q15 + (1 << 14)) >> 15
