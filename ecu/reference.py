@@ -94,6 +94,11 @@ class FloatEstimator:
             v_out[i] = v
         return v_out
 
+    def _remainder_velocity(self, v_hat_q8v: np.ndarray, corner: int) -> np.ndarray:
+        """The velocity R(v) is evaluated at: the estimate, as in the ECU. A study hook
+        (benchmarks/velocity_phase.py overrides it); the friction sign keeps the estimate."""
+        return v_hat_q8v
+
     def _remainder(self, v: np.ndarray) -> np.ndarray:
         cal = self.cal
         bp = np.array(cal.rem_v_q8v, float)
@@ -136,7 +141,7 @@ class FloatEstimator:
             ar[:, c] = xp[2:] - 2 * xp[1:-1] + xp[:-2]
             v = self._velocity(a[:, c])
             vhat[:, c] = v
-            rbp = self._band(self._remainder(v))
+            rbp = self._band(self._remainder(self._remainder_velocity(v, c)))
             fv = np.clip(v * cal.fric_gain_q16 / 65536.0, -16384.0, 16384.0)
             dr[:, c] = self._bush(vr[:, c] + rbp)
             fr[:, c] = self._bush(self._band(fv))
