@@ -107,8 +107,11 @@ def scale_errors(seed: int, tol: float) -> dict[str, dict[str, float]]:
     return out
 
 
-def one(run: dict[str, Any], calibration: Path | None = None,
-        ride_height: bool = False) -> dict[str, Any]:
+def simulate(run: dict[str, Any], ride_height: bool = False
+             ) -> tuple[second_sim.Drive, second_sim.DriveSignals, Any]:
+    """(drive, signals, ECU input) of one grid run: the second simulator's readings
+    resampled and quantised like `shockbench import-csv`, with RIDE_HEIGHT values when
+    `ride_height`."""
     drive = second_sim.Drive(road_class=run["road_class"], speed_kph=run["speed_kph"],
                              duration_s=run["duration_s"], seed=run["seed"])
     rear_load = run["load_front_kg"] * second_sim.REAR_MS_DESIGN_KG / second_sim.MS_DESIGN_KG
@@ -123,13 +126,18 @@ def one(run: dict[str, Any], calibration: Path | None = None,
     }
     sig = second_sim.simulate_drive(drive, corners)
     samples = csv_import.to_bus_samples(second_sim.measured(sig))
+    if not ride_height:
+        return drive, sig, samples
+    return drive, sig, _WithRide(samples.body_raw, samples.wheel_raw, samples.speed_kph,
+                                 ride_raw(sig.travel_m, len(samples.speed_kph), run["seed"]))
+
+
+def one(run: dict[str, Any], calibration: Path | None = None,
+        ride_height: bool = False) -> dict[str, Any]:
+    drive, sig, ecu_in = simulate(run, ride_height)
     core = default_core(load_calibration(calibration)) if calibration is not None else None
-    ecu_in: Any = samples
-    if ride_height:
-        ecu_in = _WithRide(samples.body_raw, samples.wheel_raw, samples.speed_kph,
-                           ride_raw(sig.travel_m, len(samples.speed_kph), run["seed"]))
     trace = run_ecu(ecu_in, core, batch=True)
-    m = metrics.run_metrics(trace, samples.speed_kph, [run["health"][c] for c in CORNERS])
+    m = metrics.run_metrics(trace, ecu_in.speed_kph, [run["health"][c] for c in CORNERS])
     for c, row in zip(CORNERS, m["corners"], strict=True):  # static clearance to the stop
         static_m = float(np.median(sig.travel_m[c]))
         row["static_clearance_mm"] = round((static_m + drive.stop_gap_compression_m) * 1e3, 1)

@@ -48,16 +48,18 @@ from scipy import signal
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+import second_simulator  # noqa: E402  (benchmarks/, this script's directory)
+
 from dbc import ACCEL_LSB_MPS2, accel_sample_rate_hz  # noqa: E402
 from ecu.calibration_io import load_calibration  # noqa: E402
 from ecu.core.calibration import Calibration  # noqa: E402
-from ecu.reference import FloatEstimator  # noqa: E402
+from ecu.reference import OK, WORN, FloatEstimator  # noqa: E402
 from tools.evaluation.campaign import ecu_view, select, suite_runs  # noqa: E402
 from tools.evaluation.ecurun import ride_inputs  # noqa: E402
 
 CORNERS = ("fl", "fr", "rl", "rr")
 VARIANTS = ("ECU", "lead cancelled", "true velocity")
-VALID_STATES = (2, 3)  # OK, WORN
+VALID_STATES = (OK, WORN)
 SKIP_S = 60.0
 
 
@@ -91,16 +93,27 @@ class _TrueVelocity(FloatEstimator):
         return self._v_q8v[: v_hat_q8v.size, corner]
 
 
-def _one(job: tuple[Any, str]) -> tuple[str, dict[str, list[float | None]]]:
+def _counts(ecu_in: Any) -> tuple[np.ndarray, np.ndarray, Any]:
+    """(body, wheel) counts as (n, 4) floats and the ride-height inputs (None, None
+    without) of anything with the SimResult raw fields."""
+    body = np.stack([np.asarray(ecu_in.body_raw[c]) for c in CORNERS], 1).astype(float)
+    wheel = np.stack([np.asarray(ecu_in.wheel_raw[c]) for c in CORNERS], 1).astype(float)
+    return body, wheel, ride_inputs(ecu_in, body.shape[0]) or (None, None)
+
+
+def _plant_view(spec: Any) -> Any:
+    """The ECU's view of a suite run, simulated from its seed."""
     from plant.batch import run_batch
 
+    return ecu_view(spec, run_batch([spec.scenario()], workers=1)[0])
+
+
+def _one(job: tuple[Any, str]) -> tuple[str, dict[str, list[float | None]]]:
     spec, road_class = job
     spec = dataclasses.replace(spec, road_class=road_class)
-    view = ecu_view(spec, run_batch([spec.scenario()], workers=1)[0])
-    body = np.stack([view.body_raw[c] for c in CORNERS], 1).astype(float)
-    wheel = np.stack([view.wheel_raw[c] for c in CORNERS], 1).astype(float)
+    view = _plant_view(spec)
+    body, wheel, ride = _counts(view)
     n = body.shape[0]
-    ride = ride_inputs(view, n) or (None, None)
     # the plant's damper velocity is + in extension; v_hat integrates wheel - body (+ up)
     v_true = -np.stack([view.truth[f"damper_velocity_{c}_mps"][:n] for c in CORNERS], 1)
     cal = load_calibration()
@@ -119,51 +132,24 @@ def _one(job: tuple[Any, str]) -> tuple[str, dict[str, list[float | None]]]:
     return road_class, out
 
 
-def _states_and_health(est: FloatEstimator, body: np.ndarray, wheel: np.ndarray,
-                        ride: Any) -> tuple[np.ndarray, np.ndarray]:
-    r = est.run(body, wheel, None, *(ride or (None, None)))
-    return r.health, r.state
+def _two_ways(ecu_in: Any) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """(health, state) per solve of the float reference, as the ECU and lead cancelled."""
+    body, wheel, ride = _counts(ecu_in)
+    cal = load_calibration()
+    out = {}
+    for name, est in (("ECU", FloatEstimator(cal)), ("lead cancelled", _LeadCancelled(cal))):
+        r = est.run(body, wheel, None, *ride)
+        out[name] = (r.health, r.state)
+    return out
 
 
 def _suite_one(spec: Any) -> tuple[str, np.ndarray, dict[str, Any]]:
-    from plant.batch import run_batch
-
-    view = ecu_view(spec, run_batch([spec.scenario()], workers=1)[0])
-    body = np.stack([view.body_raw[c] for c in CORNERS], 1).astype(float)
-    wheel = np.stack([view.wheel_raw[c] for c in CORNERS], 1).astype(float)
-    ride = ride_inputs(view, body.shape[0])
-    cal = load_calibration()
-    return spec.road_class, np.asarray(spec.health, float), {
-        name: _states_and_health(est, body, wheel, ride)
-        for name, est in (("ECU", FloatEstimator(cal)), ("lead cancelled", _LeadCancelled(cal)))}
+    return spec.road_class, np.asarray(spec.health, float), _two_ways(_plant_view(spec))
 
 
 def _second_one(run: dict[str, Any]) -> tuple[str, np.ndarray, dict[str, Any]]:
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
-    import second_simulator as ss  # benchmarks/second_simulator.py
-
-    from tests import second_sim
-    from tools import csv_import
-
-    drive = second_sim.Drive(road_class=run["road_class"], speed_kph=run["speed_kph"],
-                             duration_s=run["duration_s"], seed=run["seed"])
-    rear_kg = run["load_front_kg"] * second_sim.REAR_MS_DESIGN_KG / second_sim.MS_DESIGN_KG
-    corners = {c: (second_sim.Corner(health=h, load_kg=run["load_front_kg"],
-                                     friction_n=run["friction_n"]) if c[0] == "f" else
-                   second_sim.rear_corner(health=h, load_kg=rear_kg,
-                                          friction_n=run["friction_n"]))
-               for c, h in run["health"].items()}
-    sig = second_sim.simulate_drive(drive, corners)
-    bus = csv_import.to_bus_samples(second_sim.measured(sig))
-    n = len(bus.speed_kph)
-    ride = ride_inputs(ss._WithRide(bus.body_raw, bus.wheel_raw, bus.speed_kph,
-                                    ss.ride_raw(sig.travel_m, n, run["seed"])), n)
-    body = np.stack([np.asarray(bus.body_raw[c]) for c in CORNERS], 1).astype(float)
-    wheel = np.stack([np.asarray(bus.wheel_raw[c]) for c in CORNERS], 1).astype(float)
-    cal = load_calibration()
-    return run["road_class"], np.array([run["health"][c] for c in CORNERS]), {
-        name: _states_and_health(est, body, wheel, ride)
-        for name, est in (("ECU", FloatEstimator(cal)), ("lead cancelled", _LeadCancelled(cal)))}
+    ecu_in = second_simulator.simulate(run, ride_height=True)[2]
+    return run["road_class"], np.array([run["health"][c] for c in CORNERS]), _two_ways(ecu_in)
 
 
 def _campaign(results: list[tuple[str, np.ndarray, dict[str, Any]]]) -> None:
@@ -177,7 +163,7 @@ def _campaign(results: list[tuple[str, np.ndarray, dict[str, Any]]]) -> None:
                 e = np.abs(health[np.isin(state[:, c], VALID_STATES), c] - truth[c])
                 err.append(e)
                 by_class.setdefault(road_class, []).append(e)
-                ever_worn = bool(np.any(state[:, c] == 3))
+                ever_worn = bool(np.any(state[:, c] == WORN))
                 if truth[c] <= 0.75:
                     worn_total += 1
                     worn_found += ever_worn
@@ -207,11 +193,8 @@ def main(argv: list[str] | None = None) -> int:
                 print("full suite as drawn, float reference:")
                 _campaign(list(pool.map(_suite_one, suite_runs("full"))))
             if args.second_sim:
-                sys.path.insert(0, str(Path(__file__).resolve().parent))
-                import second_simulator as ss
-
                 print("second simulator, regular grid, ride heights, float reference:")
-                _campaign(list(pool.map(_second_one, ss.runs(600.0))))
+                _campaign(list(pool.map(_second_one, second_simulator.runs(600.0))))
         return 0
     specs = select(suite_runs("full"), [args.run])
     if not specs or args.jobs < 1 or not args.classes:
