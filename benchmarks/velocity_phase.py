@@ -1,7 +1,7 @@
 """What the velocity estimate's phase costs the damper remainder, road class by road class.
 
     python benchmarks/velocity_phase.py [--run full-1002] [--classes ABCD] [--friction-n 0]
-                                        [--topmount] [--jobs 2]
+                                        [--topmount] [--trimmed] [--jobs 2]
     python benchmarks/velocity_phase.py --suite [--jobs 2]       (about 10 min on 2 cores)
     python benchmarks/velocity_phase.py --second-sim [--jobs 2]  (about 5 min)
 
@@ -15,7 +15,8 @@ flatter above), so the error it causes depends on the road class.
 
 One suite run (re-simulated from its seed) is driven on each class, by default as a nominal
 car: no potholes, no strut friction, a rigid top mount, the run's MEMS sensors and no extra
-noise. The float reference (`ecu.reference.FloatEstimator`) runs it three ways:
+noise (`--trimmed`: the same sensors with their sensitivities trimmed, scale error 0).
+The float reference (`ecu.reference.FloatEstimator`) runs it three ways:
 
 - `ECU`: R at v_hat, as the ECU does;
 - `lead cancelled`: R at v_hat + 2 p J, J = v_hat integrated with the leak p: the first-order
@@ -153,7 +154,10 @@ def _second_one(run: dict[str, Any]) -> tuple[str, np.ndarray, dict[str, Any]]:
 
 
 def _campaign(results: list[tuple[str, np.ndarray, dict[str, Any]]]) -> None:
-    for name in VARIANTS[:2]:
+    """Print the valid-error p50 / p95 (overall and by class) and the ever-WORN counts of
+    each variant in `results` (road class, true health per corner, {variant: (health,
+    state)} per run)."""
+    for name in results[0][2]:
         err: list[np.ndarray] = []
         by_class: dict[str, list[np.ndarray]] = {}
         worn_found = worn_total = healthy_worn = 0
@@ -182,6 +186,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--classes", default="ABCD", help="road classes to drive it on")
     ap.add_argument("--friction-n", type=float, default=0.0, help="strut friction (N)")
     ap.add_argument("--topmount", action="store_true", help="keep the top-mount bush")
+    ap.add_argument("--trimmed", action="store_true",
+                    help="sensitivity-trimmed accelerometers (plant sensor mems-trimmed)")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--suite", action="store_true", help="the whole full suite as drawn")
     ap.add_argument("--second-sim", action="store_true",
@@ -202,9 +208,11 @@ def main(argv: list[str] | None = None) -> int:
               "--jobs must be >= 1 and --classes non-empty", file=sys.stderr)
         return 2
     spec = dataclasses.replace(specs[0], potholes=(), friction_n=args.friction_n,
-                               topmount=args.topmount, extra_noise_counts=0.0)
+                               topmount=args.topmount, extra_noise_counts=0.0,
+                               sensor="mems-trimmed" if args.trimmed else specs[0].sensor)
     print(f"{args.run} re-simulated, friction {args.friction_n:g} N, "
-          f"{'top-mount bush' if args.topmount else 'rigid top mount'}, no extra noise; "
+          f"{'top-mount bush' if args.topmount else 'rigid top mount'}, "
+          f"{'trimmed sensors, ' if args.trimmed else ''}no extra noise; "
           f"health {dict(zip(CORNERS, spec.health, strict=True))}")
     print("median h error per corner (FL FR RL RR), OK / WORN after 60 s")
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:

@@ -112,6 +112,69 @@ class FloatEstimator:
             out[sel] = sign * r
         return out
 
+    def _displacement_terms(self, a_rel: np.ndarray
+                            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """One corner's exact chain X = LP HP1 HP1 I I a_rel and its three regressors:
+        (X[n], spring X[n-1], linear damper (X[n] - X[n-2]) / 2, top mount
+        X[n] - 2 X[n-1] + X[n-2])."""
+        k = self.cal.bp_shift
+        xx = self._lpf(_leaky(_leaky(_hp1(_hp1(a_rel, k), k), k), k))
+        xp = np.concatenate([[0.0, 0.0], xx])
+        return xx, xp[1:-1], 0.5 * (xp[2:] - xp[:-2]), xp[2:] - 2 * xp[1:-1] + xp[:-2]
+
+    def _heave(self, body: np.ndarray) -> np.ndarray:
+        """Per axle the band-passed roll-free body acceleration (a_L + a_R) / 2, (n, 2)."""
+        ins = 2.0 ** self.cal.in_shift
+        return np.stack([self._band((body[:, 0] + body[:, 1]) * ins * 0.5),
+                         self._band((body[:, 2] + body[:, 3]) * ins * 0.5)], 1)
+
+    def _regressors(self, xr: np.ndarray, dr: np.ndarray, fr: np.ndarray, ar: np.ndarray,
+                    hinge: np.ndarray) -> np.ndarray:
+        """The ten regressors of each axle, (2, n, N_REGRESSORS), before clipping: spring,
+        damper, friction and top mount of its two corners, the other axle's strut force at
+        nominal damping, and the hinge."""
+        cal = self.cal
+        sx, sd, sf, sa = (2.0 ** -cal.reg_shift_x, 2.0 ** -cal.reg_shift_d,
+                          2.0 ** -cal.reg_shift_f, 2.0 ** -cal.reg_shift_a)
+        phi = np.empty((2, xr.shape[0], N_REGRESSORS))
+        for ax in range(2):
+            cl, cr, ol, orr = AXLES[ax]
+            g = cal.cpl_d_gain_q16[ax] / 65536.0
+            phi[ax] = np.stack(
+                [xr[:, cl] * sx, xr[:, cr] * sx, dr[:, cl] * sd, dr[:, cr] * sd,
+                 fr[:, cl] * sf, fr[:, cr] * sf, ar[:, cl] * sa, ar[:, cr] * sa,
+                 (xr[:, ol] + xr[:, orr]) * sx * 0.5 + (dr[:, ol] + dr[:, orr]) * sd * 0.5 * g,
+                 hinge[:, ax] * sx], 1)
+        return phi
+
+    def _noise_moments(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """Per accumulated sample, the sensor noise's share of the normal equations,
+        ((2, N, N), (2, N)), subtracted from them (errors in variables): None, as in the ECU.
+        A study hook (benchmarks/noise_bias.py overrides it)."""
+        return None
+
+    def white_noise_moments(self, std_counts: float, n_samples: int = 120_000,
+                            settle_samples: int = 12_000, seed: int = 0
+                            ) -> tuple[np.ndarray, np.ndarray]:
+        """Per accumulated sample, E[phi phi^T] (2, N, N) and E[phi y] (2, N) of white noise
+        of `std_counts` per sample in each of the eight sensors, averaged over a record of
+        `n_samples` (the first `settle_samples` dropped). Only the linear chains:
+        displacement terms, the bush on the linear damper term, the pitch-coupling term and
+        the heave output; the remainder, the friction sign and the hinge get none."""
+        n = n_samples
+        rng = np.random.default_rng(seed)
+        body = rng.standard_normal((n, 4)) * std_counts
+        wheel = rng.standard_normal((n, 4)) * std_counts
+        a_rel = (wheel - body) * 2.0 ** self.cal.in_shift
+        terms = [self._displacement_terms(a_rel[:, c]) for c in range(4)]
+        xr, vr, ar = (np.stack([t[j] for t in terms], 1) for j in (1, 2, 3))
+        dr = np.stack([self._bush(vr[:, c]) for c in range(4)], 1)
+        phi = self._regressors(xr, dr, np.zeros_like(xr), ar, np.zeros((n, 2)))
+        y = self._heave(body)
+        phi, y = phi[:, settle_samples:], y[settle_samples:]
+        m = phi.shape[1]
+        return (np.einsum("anj,ank->ajk", phi, phi) / m, np.einsum("anj,na->aj", phi, y) / m)
+
     # -------------------------------------------------------------- the run
     def run(self, body: np.ndarray, wheel: np.ndarray,
             ok: np.ndarray | None = None, ride_height_s12: np.ndarray | None = None,
@@ -121,7 +184,6 @@ class FloatEstimator:
         wheel = np.asarray(wheel, float)
         n = body.shape[0]
         ok = np.ones((n, 4), bool) if ok is None else np.asarray(ok, bool)
-        k = cal.bp_shift
         ins = 2.0 ** cal.in_shift
         a = (wheel - body) * ins
         xr = np.zeros((n, 4))
@@ -132,39 +194,21 @@ class FloatEstimator:
         fr = np.zeros((n, 4))
         vhat = np.zeros((n, 4))
         for c in range(4):
-            s = _leaky(_leaky(_hp1(_hp1(a[:, c], k), k), k), k)
-            xx = self._lpf(s)
-            x0[:, c] = xx
-            xp = np.concatenate([[0.0, 0.0], xx])
-            xr[:, c] = xp[1:-1]
-            vr[:, c] = 0.5 * (xp[2:] - xp[:-2])
-            ar[:, c] = xp[2:] - 2 * xp[1:-1] + xp[:-2]
+            x0[:, c], xr[:, c], vr[:, c], ar[:, c] = self._displacement_terms(a[:, c])
             v = self._velocity(a[:, c])
             vhat[:, c] = v
             rbp = self._band(self._remainder(self._remainder_velocity(v, c)))
             fv = np.clip(v * cal.fric_gain_q16 / 65536.0, -16384.0, 16384.0)
             dr[:, c] = self._bush(vr[:, c] + rbp)
             fr[:, c] = self._bush(self._band(fv))
-        yv = np.stack([self._band((body[:, 0] + body[:, 1]) * ins * 0.5),
-                       self._band((body[:, 2] + body[:, 3]) * ins * 0.5)], 1)
-        sx, sd, sf, sa = (2.0 ** -cal.reg_shift_x, 2.0 ** -cal.reg_shift_d,
-                          2.0 ** -cal.reg_shift_f, 2.0 ** -cal.reg_shift_a)
+        yv = self._heave(body)
         lim = float(cal.reg_limit)
         ride = np.zeros((n, 4)) if ride_height_s12 is None else np.asarray(ride_height_s12, float)
         fresh = (np.zeros((n, 4), bool) if ride_fresh is None
                  else np.asarray(ride_fresh, bool))
         rh_mean, rh_n = self._ride_track(vhat, ride, fresh)
         hinge = self._hinge(ride, fresh, rh_mean, rh_n)
-        phi = np.empty((2, n, N_REGRESSORS))
-        for ax in range(2):
-            cl, cr, ol, orr = AXLES[ax]
-            g = cal.cpl_d_gain_q16[ax] / 65536.0
-            phi[ax] = np.clip(np.stack(
-                [xr[:, cl] * sx, xr[:, cr] * sx, dr[:, cl] * sd, dr[:, cr] * sd,
-                 fr[:, cl] * sf, fr[:, cr] * sf, ar[:, cl] * sa, ar[:, cr] * sa,
-                 (xr[:, ol] + xr[:, orr]) * sx * 0.5 + (dr[:, ol] + dr[:, orr]) * sd * 0.5 * g,
-                 hinge[:, ax] * sx],
-                1), -lim, lim)
+        phi = np.clip(self._regressors(xr, dr, fr, ar, hinge), -lim, lim)
         yv = np.clip(yv, -lim, lim)
         # sensor clips and gaps (feedback-free)
         clip = ((np.abs(wheel) >= cal.wheel_clip_raw) | (np.abs(body) >= cal.body_clip_raw))
@@ -278,6 +322,7 @@ class FloatEstimator:
         vms_e = 2.0 ** -cal.vrel_rms_shift
         rr = np.zeros((2, N_REGRESSORS, N_REGRESSORS))
         ry = np.zeros((2, N_REGRESSORS))
+        noise = self._noise_moments()
         holdoff = [cal.warmup_ticks, cal.warmup_ticks]
         valid = [0, 0]
         n_acc = [0, 0]
@@ -329,6 +374,9 @@ class FloatEstimator:
                         p = phi[ax, idx]
                         rr[ax] += p.T @ p
                         ry[ax] += p.T @ yv[idx, ax]
+                        if noise is not None:
+                            rr[ax] -= idx.size * noise[0][ax]
+                            ry[ax] -= idx.size * noise[1][ax]
                     rr[ax] *= lam
                     ry[ax] *= lam
                     for c in (cl, cr):
