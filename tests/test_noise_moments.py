@@ -53,7 +53,8 @@ def test_spring_and_damper_variances_match_the_impulse_responses(moments) -> Non
 
 
 def test_body_noise_in_the_heave_is_anticorrelated_with_its_corner_terms(moments) -> None:
-    """y holds +body / 2, X holds -body: E[X y] = -sigma^2 / 2 sum h_X h_y per corner."""
+    """y holds +body / 2, X holds -body: E[X y] = -sigma^2 sum h_X h_y per corner, h_y the
+    heave's response to one of its body sensors (the 1/2 included)."""
     est, (pp, py) = moments
     h = _impulse_responses(est)
     var = STD_COUNTS ** 2
