@@ -57,11 +57,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import second_simulator  # noqa: E402  (benchmarks/, this script's directory)
 from velocity_phase import (  # noqa: E402
     CORNERS,
-    VALID_STATES,
     _campaign,
     _counts,
     _LeadCancelled,
     _plant_view,
+    median_errors,
 )
 
 from dbc import ACCEL_LSB_MPS2, STANDARD_GRAVITY_MPS2, accel_sample_rate_hz  # noqa: E402
@@ -86,15 +86,23 @@ def white_density_counts(std_counts: float, rate_hz: float) -> float:
     return std_counts / math.sqrt(rate_hz / 2.0)
 
 
+Moments = tuple[np.ndarray, np.ndarray]
+
+
+def _moments(cal: Calibration, density_counts: float) -> Moments:
+    """The reference's white-noise moments for sensors of `density_counts` (counts/rtHz)."""
+    std = density_counts * math.sqrt(accel_sample_rate_hz() / 2.0)
+    return FloatEstimator(cal).white_noise_moments(std)
+
+
 class _NoiseRemoved(FloatEstimator):
-    """Least squares with the moments of sensor noise of `density_counts` subtracted."""
+    """Least squares with the given noise moments subtracted."""
 
-    def __init__(self, cal: Calibration, density_counts: float) -> None:
+    def __init__(self, cal: Calibration, moments: Moments) -> None:
         super().__init__(cal)
-        std = density_counts * math.sqrt(accel_sample_rate_hz() / 2.0)
-        self._moments = self.white_noise_moments(std)
+        self._moments = moments
 
-    def _noise_moments(self) -> tuple[np.ndarray, np.ndarray] | None:
+    def _noise_moments(self) -> Moments | None:
         return self._moments
 
 
@@ -107,11 +115,12 @@ def _variants(ecu_in: Any, true_density: float,
     """(health, state) per solve of the float reference, per variant."""
     body, wheel, ride = _counts(ecu_in)
     cal = load_calibration()
+    true_moments = _moments(cal, true_density)  # shared by the two variants that use it
     ests: dict[str, FloatEstimator] = {"ECU": FloatEstimator(cal),
-                                       "noise removed": _NoiseRemoved(cal, true_density)}
+                                       "noise removed": _NoiseRemoved(cal, true_moments)}
     if datasheet_density is not None:
-        ests["datasheet noise removed"] = _NoiseRemoved(cal, datasheet_density)
-    ests["noise removed, lead cancelled"] = _NoiseRemovedLeadCancelled(cal, true_density)
+        ests["datasheet noise removed"] = _NoiseRemoved(cal, _moments(cal, datasheet_density))
+    ests["noise removed, lead cancelled"] = _NoiseRemovedLeadCancelled(cal, true_moments)
     out = {}
     for name, est in ests.items():
         r = est.run(body, wheel, None, *ride)
@@ -151,14 +160,8 @@ def _run_one(spec: Any) -> tuple[Any, list[float], dict[str, list[float | None]]
     body, _, _ = _counts(view)
     high = [_high_band_density(body[:, c]) for c in range(4)]
     truth = np.asarray(spec.health, float)
-    out: dict[str, list[float | None]] = {}
-    for name, (health, state) in _variants(view, _suite_density(spec),
-                                           mems_density_counts()).items():
-        row: list[float | None] = []
-        for c in range(4):
-            sel = np.isin(state[:, c], VALID_STATES)
-            row.append(float(np.median(health[sel, c] - truth[c])) if sel.any() else None)
-        out[name] = row
+    out = {name: median_errors(health, state, truth) for name, (health, state)
+           in _variants(view, _suite_density(spec), mems_density_counts()).items()}
     return spec, high, out
 
 

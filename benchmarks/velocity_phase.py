@@ -125,12 +125,21 @@ def _one(job: tuple[Any, str]) -> tuple[str, dict[str, list[float | None]]]:
     for name, est in estimators.items():
         r = est.run(body, wheel, None, *ride)
         late = r.tick / accel_sample_rate_hz() > SKIP_S
-        row: list[float | None] = []
-        for c in range(len(CORNERS)):
-            sel = np.isin(r.state[:, c], VALID_STATES) & late
-            row.append(float(np.median(r.health[sel, c] - truth[c])) if sel.any() else None)
-        out[name] = row
+        out[name] = median_errors(r.health, r.state, truth, late)
     return road_class, out
+
+
+def median_errors(health: np.ndarray, state: np.ndarray, truth: np.ndarray,
+                  keep: np.ndarray | None = None) -> list[float | None]:
+    """Per corner the median of health - truth over the OK / WORN solves (and `keep`, a
+    per-solve mask, if given); None where there is none."""
+    row: list[float | None] = []
+    for c in range(len(CORNERS)):
+        sel = np.isin(state[:, c], VALID_STATES)
+        if keep is not None:
+            sel &= keep
+        row.append(float(np.median(health[sel, c] - truth[c])) if sel.any() else None)
+    return row
 
 
 def _two_ways(ecu_in: Any) -> dict[str, tuple[np.ndarray, np.ndarray]]:
