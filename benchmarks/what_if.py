@@ -19,7 +19,7 @@ variant and prints the report's targets for each:
   model's own noise stays): what removing the noise bias of the displacement regressor
   could be worth at most.
 
-The last three keep the ride-height sensors (compare them with `calibrated`) and change
+The ones below keep the ride-height sensors (compare them with `calibrated`) and change
 the car, not the ECU:
 
 - `trimmed-sensors`: every accelerometer's sensitivity trimmed (plant sensor
@@ -30,6 +30,8 @@ the car, not the ECU:
 - `no-friction`: the runs without strut friction (`friction_n` = 0).
 - `trimmed-no-friction`: both.
 - `ride-no-extra-noise`: `no-extra-noise` with the ride-height sensors kept.
+- `nominal-springs`: every spring at its nominal rate (spring scale 1.0 instead of the
+  drawn +-5 %): what the spring tolerance, which no sensor of the car sees, costs.
 """
 
 from __future__ import annotations
@@ -52,6 +54,7 @@ _CAR_CHANGES: dict[str, dict[str, Any]] = {
     "no-friction": {"friction_n": 0.0},
     "trimmed-no-friction": {"sensor": "mems-trimmed", "friction_n": 0.0},
     "ride-no-extra-noise": {"extra_noise_counts": 0.0},
+    "nominal-springs": {"spring_scale_front": 1.0, "spring_scale_rear": 1.0},
 }
 VARIANTS = ("calibrated", "no-ride-height", "true-load", "true-load-any", "no-extra-noise",
             *_CAR_CHANGES)

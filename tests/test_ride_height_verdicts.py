@@ -107,3 +107,30 @@ def test_the_worn_health_takes_part_of_the_ride_load_factor_closer_to_the_truth(
         assert err < abs(full.hw_ema_q15[c] / 32768 - truth[c]) - 0.005
     assert not (states[:, [0, 3]] == WORN).any()
     assert (states[-100:, [1, 2]] == WORN).mean(axis=0).min() > 0.6
+
+
+@pytest.mark.xfail(strict=True, reason="known gap: a 698 kg front on class D at 134 km/h rides "
+                   "pushed up by its bumpstop's contacts, so its ride load reads about 10 % "
+                   "light (benchmarks/ride_stop_load.py); with the campaign's spring draw it "
+                   "stays ROAD_TOO_ROUGH, with nominal springs the rough band judges it WORN "
+                   "and confirms it (docs/estimator.md, 'The ride load on rough roads')")
+def test_a_heavy_front_on_a_rough_road_with_nominal_springs_gets_no_false_service_damper() -> None:
+    from tools.evaluation.campaign import run_one
+
+    spec = dataclasses.replace(select(suite_runs("full"), ["full-102"])[0],
+                               spring_scale_front=1.0, spring_scale_rear=1.0)
+    assert (spec.load_front_kg, spec.health[0], spec.road_class) == (698.0, 0.95, "D")
+    fl = run_one(spec, "full")["metrics"]["corners"][0]
+    assert fl["corner"] == "FL"
+    assert not fl["false_dtc"], f"FL confirmed at {fl['detect_distance_km']} km"
+
+
+def test_the_same_heavy_front_with_its_drawn_springs_gets_no_false_service_damper() -> None:
+    """Campaign run full-102 as drawn (front springs 1.005, rear 0.983): the FL damper
+    (h = 0.95) is never confirmed; the xfail above is the same drive with nominal springs."""
+    from tools.evaluation.campaign import run_one
+
+    spec = select(suite_runs("full"), ["full-102"])[0]
+    fl = run_one(spec, "full")["metrics"]["corners"][0]
+    assert fl["corner"] == "FL" and fl["health_true"] == 0.95
+    assert not fl["false_dtc"] and not fl["confirmed"]
