@@ -1,6 +1,6 @@
 """The ride-height load on rough roads: what the bumpstop's contacts do to the mean travel.
 
-    python benchmarks/ride_stop_load.py [--jobs 2] [--second-sim]   (about 2 min; 4 min)
+    python benchmarks/ride_stop_load.py [--jobs 2] [--second-sim]   (about 2 min; 6 min)
 
 The ECU reads a corner's load from its mean ride height through the nominal spring
 (docs/estimator.md, "Ride height"). The mean force balance while driving is
