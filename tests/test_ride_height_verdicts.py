@@ -127,10 +127,13 @@ def test_a_heavy_front_on_a_rough_road_with_nominal_springs_gets_no_false_servic
 
 def test_the_same_heavy_front_with_its_drawn_springs_gets_no_false_service_damper() -> None:
     """Campaign run full-102 as drawn (front springs 1.005, rear 0.983): the FL damper
-    (h = 0.95) is never confirmed; the xfail above is the same drive with nominal springs."""
+    (h = 0.95) is never confirmed; the xfail above is the same drive with nominal springs
+    (the run's draw is checked here, where a change of it fails instead of xfailing)."""
     from tools.evaluation.campaign import run_one
 
     spec = select(suite_runs("full"), ["full-102"])[0]
+    assert (spec.load_front_kg, spec.road_class, spec.speed_profile) == (698.0, "D", "134")
+    assert (spec.spring_scale_front, spec.spring_scale_rear) == (1.005, 0.983)
     fl = run_one(spec, "full")["metrics"]["corners"][0]
     assert fl["corner"] == "FL" and fl["health_true"] == 0.95
     assert not fl["false_dtc"] and not fl["confirmed"]
