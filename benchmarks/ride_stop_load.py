@@ -47,6 +47,7 @@ from velocity_phase import CORNERS, _counts, _plant_view  # noqa: E402
 from dbc import accel_sample_rate_hz  # noqa: E402
 from ecu.calibration_design import VehicleData, jacking_force_n  # noqa: E402
 from ecu.calibration_io import load_calibration  # noqa: E402
+from ecu.core.calibration import Calibration  # noqa: E402
 from tests import second_sim  # noqa: E402
 from tools.evaluation.campaign import suite_runs  # noqa: E402
 
@@ -58,28 +59,28 @@ SIGMA_BINS_MPS = ((0.0, 0.15), (0.15, 0.40), (0.40, 9.0))
 
 
 def windows(ride_raw: np.ndarray, fresh: np.ndarray, vrel_mps: np.ndarray,
-            load_kg: float, c: int) -> list[dict[str, float]]:
+            load_kg: float, c: int, cal: Calibration) -> list[dict[str, float]]:
     """Per 30 s window of one corner (200 Hz arrays): the contact share, sigma and the
     relative load error of each reading."""
-    cal = load_calibration()
-    vd = VehicleData()
     fs = accel_sample_rate_hz()
     w = int(WINDOW_S * fs)
     contact = cal.rh_contact_raw[c]
     kg_per_raw = cal.rh_kg_per_raw_q16[c] / 65536.0
     push_per_raw = cal.rh_stop_kg_per_raw_q16[c] / cal.rh_kg_per_raw_q16[c]
     raw_per_n = cal.rh_raw_per_cn_q16[c] / 65536.0 * 100.0
+    starts = range(int(SKIP_S * fs), ride_raw.size - w + 1, w)
+    sigmas = np.array([np.std(vrel_mps[w0:w0 + w]) for w0 in starts])
+    jack_n = jacking_force_n(sigmas, VehicleData()) if sigmas.size else sigmas
     out = []
-    for w0 in range(int(SKIP_S * fs), ride_raw.size - w + 1, w):
+    for w0, sigma, jack in zip(starts, sigmas, jack_n, strict=True):
         sl = slice(w0, w0 + w)
         r = ride_raw[sl][fresh[sl]].astype(float)
         if r.size == 0:
             continue
-        sigma = float(np.std(vrel_mps[sl]))
-        jack_raw = float(jacking_force_n(np.array([sigma]), vd)[0]) * raw_per_n
+        jack_raw = float(jack) * raw_per_n
         eq = r + np.maximum(r - contact, 0.0) * push_per_raw
         means = (r.mean(), r.mean() - jack_raw, eq.mean(), eq.mean() - jack_raw)
-        row = {"contact": float(np.mean(r > contact)), "sigma": sigma}
+        row = {"contact": float(np.mean(r > contact)), "sigma": float(sigma)}
         for name, x in zip(READINGS, means, strict=True):
             row[name] = (cal.ms_design_kg[c] + x * kg_per_raw) / load_kg - 1.0
         out.append(row)
@@ -97,7 +98,7 @@ def _suite_one(spec: Any) -> list[dict[str, float]]:
     for c, name in enumerate(CORNERS):
         v = np.asarray(view.truth[f"damper_velocity_{name}_mps"][:n])
         load = (spec.load_front_kg if c < 2 else spec.load_rear_kg) or cal.ms_design_kg[c]
-        rows += windows(ride[:, c], fresh[:, c], v, float(load), c)
+        rows += windows(ride[:, c], fresh[:, c], v, float(load), c, cal)
     return rows
 
 
@@ -106,6 +107,7 @@ def _second_one(run: dict[str, Any]) -> list[dict[str, float]]:
     body, _, (ride, fresh) = _counts(ecu_in)
     n = body.shape[0]
     t_out = np.arange(n) / accel_sample_rate_hz()
+    cal = load_calibration()
     rows = []
     for c, name in enumerate(CORNERS):
         travel = sig.travel_m[name]
@@ -113,7 +115,7 @@ def _second_one(run: dict[str, Any]) -> list[dict[str, float]]:
         v = np.interp(t_out, np.arange(travel.size) / second_sim.OUT_RATE_HZ, v)
         load = run["load_front_kg"] * (1.0 if c < 2 else second_sim.REAR_MS_DESIGN_KG
                                        / second_sim.MS_DESIGN_KG)
-        rows += windows(ride[:, c], fresh[:, c], v, load, c)
+        rows += windows(ride[:, c], fresh[:, c], v, load, c, cal)
     return rows
 
 
