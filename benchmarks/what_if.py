@@ -32,6 +32,10 @@ the car, not the ECU:
 - `ride-no-extra-noise`: `no-extra-noise` with the ride-height sensors kept.
 - `nominal-springs`: every spring at its nominal rate (spring scale 1.0 instead of the
   drawn +-5 %): what the spring tolerance, which no sensor of the car sees, costs.
+- `no-stop-damping`: the jounce bumper without its contact damping (500 Ns/m, about 0.09
+  of the damper's c0). A corner resting on its stop is always in contact, so the body
+  balance reads the stop's damping as damper damping: what that costs the corners on
+  their stops. (It also changes how often a rough road reaches the stop.)
 """
 
 from __future__ import annotations
@@ -57,11 +61,29 @@ _CAR_CHANGES: dict[str, dict[str, Any]] = {
     "nominal-springs": {"spring_scale_front": 1.0, "spring_scale_rear": 1.0},
 }
 VARIANTS = ("calibrated", "no-ride-height", "true-load", "true-load-any", "no-extra-noise",
-            *_CAR_CHANGES)
+            *_CAR_CHANGES, "no-stop-damping")
+
+
+@dataclasses.dataclass(frozen=True)
+class _NoStopDamping(RunSpec):
+    """A run whose jounce bumpers have no contact damping (everything else as drawn)."""
+
+    def scenario(self) -> Any:
+        sc = super().scenario()
+        front, rear = (dataclasses.replace(c, bumpstop=dataclasses.replace(
+            c.bumpstop, contact_damping_ns_per_m=0.0)) for c in (sc.front, sc.rear))
+        return dataclasses.replace(sc, front=front, rear=rear)
+
+
+def no_stop_damping(spec: RunSpec) -> RunSpec:
+    """`spec` with jounce bumpers without their contact damping."""
+    return _NoStopDamping(**{f.name: getattr(spec, f.name) for f in dataclasses.fields(spec)})
 
 
 def _one(args: tuple[RunSpec, str, str, Any]) -> dict[str, Any]:
     spec, suite, variant, cal = args
+    if variant == "no-stop-damping":
+        return run_one(no_stop_damping(spec), suite, calibration=cal)
     if variant in _CAR_CHANGES:
         return run_one(dataclasses.replace(spec, **_CAR_CHANGES[variant]), suite,
                        calibration=cal)

@@ -34,6 +34,8 @@ def test_bench_confirms_worn_front_left(clean_can_env, monkeypatch, tmp_path) ->
     assert proc.returncode == 0, proc.stderr
     summary = json.loads(proc.stdout)
 
+    scenario = summary["scenario"]
+    assert (scenario["road"], scenario["speed_kph"], scenario["speed_profile"]) == ("C", 80.0, None)
     assert summary["amber_lamp"] is True
     assert summary["corners"]["FL"]["service_damper"] is True
     assert summary["corners"]["FL"]["state"] == "WORN"

@@ -352,6 +352,7 @@ def run(args: argparse.Namespace) -> int:
         return status
     summary = listener.summary()
     summary["scenario"] = {"road": scenario.road_class, "speed_kph": scenario.speed_kph,
+                           "speed_profile": scenario.speed_profile,
                            "duration_s": scenario.duration_s,
                            "health": dict(zip(CORNERS, scenario.health, strict=True)),
                            "speedup": args.speedup}
