@@ -13,8 +13,8 @@ and hinge terms take. This script runs the streaming `DamperEstimator` over ever
 run with a corner at or past its stop (ground truth: static clearance < 0), samples each
 corner's `hw_ema` once a second and keeps the seconds after 120 s in which the ECU itself
 takes the corner as resting on its stop. Per corner: the median and the lowest `hw`.
-Grouped by true health (worn h <= 0.75, marginal, healthy h >= 0.9), with the corners that
-the campaign misses.
+Grouped by true health (worn h <= 0.75, marginal, healthy h >= 0.9), and each worn corner
+on its own line.
 
 - `--no-stop-damping`: the same cars with jounce bumpers without their contact damping
   (benchmarks/what_if.py's variant of that name), paired with the cars as drawn.
