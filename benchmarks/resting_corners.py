@@ -3,7 +3,7 @@
     python benchmarks/resting_corners.py [--jobs 2] [--no-stop-damping] [--second-sim]
         [--seed-offset N] [--calibration JSON]
 
-(On 2 cores: 6 min; 12 min with --no-stop-damping; 9 min with --second-sim.)
+(On 2 cores: 6 min; 12 min with --no-stop-damping; 9-10 min with --second-sim.)
 
 A corner whose settled ride mean lies at or beyond the stop's first contact is judged only
 for WORN, at the heaviest plausible load (docs/estimator.md, "At the stop"). Its WORN
