@@ -38,11 +38,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import second_simulator  # noqa: E402  (benchmarks/, this script's directory)
 import what_if  # noqa: E402
+from velocity_phase import _plant_view  # noqa: E402
 
 from ecu.calibration_io import load_calibration  # noqa: E402
 from ecu.core.estimator import WORN, DamperEstimator  # noqa: E402
-from tools.evaluation.campaign import RunSpec, ecu_view, suite_runs  # noqa: E402
-from tools.evaluation.ecurun import ride_inputs  # noqa: E402
+from tools.evaluation.campaign import RunSpec, suite_runs  # noqa: E402
+from tools.evaluation.ecurun import _counts, ride_inputs  # noqa: E402
 from tools.evaluation.metrics import stop_clearance_mm  # noqa: E402
 
 CORNERS = ("FL", "FR", "RL", "RR")
@@ -54,8 +55,8 @@ HEALTH_GROUPS = (("worn, h <= 0.75", 0.0, 0.755), ("marginal", 0.755, 0.895),
 
 def hw_per_second(ecu_in: Any, calibration: Path | None) -> list[list[tuple[float, bool, bool]]]:
     """Per second and corner: (hw, resting on the stop, WORN) of the streaming estimator."""
-    body = np.stack([np.asarray(ecu_in.body_raw[c.lower()]) for c in CORNERS], 1).tolist()
-    wheel = np.stack([np.asarray(ecu_in.wheel_raw[c.lower()]) for c in CORNERS], 1).tolist()
+    body = list(zip(*_counts(ecu_in, "body_raw"), strict=True))  # per tick, FL..RR
+    wheel = list(zip(*_counts(ecu_in, "wheel_raw"), strict=True))
     n = len(body)
     ride = ride_inputs(ecu_in, n)
     if ride is None:
@@ -65,7 +66,7 @@ def hw_per_second(ecu_in: Any, calibration: Path | None) -> list[list[tuple[floa
     ok = (True,) * 4
     out = []
     for k in range(n):
-        est.step(tuple(body[k]), tuple(wheel[k]), ok, tuple(ride_s12[k]), tuple(fresh[k]))
+        est.step(body[k], wheel[k], ok, tuple(ride_s12[k]), tuple(fresh[k]))
         if (k + 1) % 200 == 0:  # 200 Hz ticks
             out.append([(est.hw_ema_q15[c] / 32768, est._rh_on_stop(c), est.state[c] == WORN)
                         for c in range(4)])
@@ -85,13 +86,10 @@ def corner_rows(per_s: list[list[tuple[float, bool, bool]]]) -> list[dict[str, A
 
 
 def _suite_one(job: tuple[RunSpec, bool, Path | None]) -> tuple[str, list[dict[str, Any] | None]]:
-    from plant.batch import run_batch
-
     spec, no_stop_damping, calibration = job
     if no_stop_damping:
         spec = what_if.no_stop_damping(spec)
-    view = ecu_view(spec, run_batch([spec.scenario()], workers=1)[0])
-    return spec.run_id, corner_rows(hw_per_second(view, calibration))
+    return spec.run_id, corner_rows(hw_per_second(_plant_view(spec), calibration))
 
 
 def _second_one(job: tuple[dict[str, Any], Path | None]) -> tuple[str, list[dict[str, Any] | None]]:
