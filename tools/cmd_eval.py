@@ -41,6 +41,10 @@ def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--no-ride-height", action="store_true",
                    help="cars without ride-height sensors: the ECU sees the accelerometers "
                         "and the speed only (the same plant runs otherwise)")
+    p.add_argument("--calibration", type=Path, metavar="JSON",
+                   help="ECU calibration (from `shockbench calibrate`; default "
+                        "ecu/calibration/default.json): the campaign of a calibration "
+                        "variant. With --from-runs: the calibration those runs had")
     p.add_argument("--list", action="store_true", help="print the runs and their commands")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(run=run)
@@ -82,6 +86,28 @@ def _load_runs(path: Path, specs: list[Any]) -> list[dict[str, Any]]:
     return out
 
 
+def _calibration(path: Path | None) -> Any:
+    """The ECU calibration of `path` (default: the live ECU's), checked against the bounds of
+    the batch ECU the campaign runs: CliError naming the file and the problem."""
+    from ecu.calibration_io import CalibrationError
+    from tools.evaluation.ecurun import load_calibration
+
+    try:
+        cal = load_calibration(path)
+    except CalibrationError as err:
+        raise CliError(f"--calibration: {err}") from None
+    if path is not None:
+        from ecu.batch import BatchEcu
+        from ecu.core.pipeline import EcuCore
+
+        try:
+            BatchEcu.from_core(EcuCore(cal))
+        except ValueError as err:
+            raise CliError(f"--calibration {path}: the campaign's batch ECU cannot run it "
+                           f"({err})") from None
+    return cal
+
+
 def run(args: argparse.Namespace) -> int:
     from tools.evaluation import campaign, report
 
@@ -98,9 +124,10 @@ def run(args: argparse.Namespace) -> int:
                                             if r.strip()])
         except ValueError as err:
             raise CliError(str(err)) from None
+    calibration = _calibration(args.calibration)
     if args.list:
         for s in specs:
-            print(f"{s.run_id} [{s.tag}] {s.reproduce_command(args.suite)}")
+            print(f"{s.run_id} [{s.tag}] {s.reproduce_command(args.suite, args.calibration)}")
         return 0
     if args.out.exists() and not args.out.is_dir():
         raise CliError(f"--out {args.out}: not a directory")
@@ -114,6 +141,8 @@ def run(args: argparse.Namespace) -> int:
         argv.append("--no-ride-height")
     if args.from_runs is not None:
         argv += ["--from-runs", str(args.from_runs)]
+    if args.calibration is not None:
+        argv += ["--calibration", str(args.calibration)]
     if args.publish is not None:
         argv += ["--publish", str(args.publish)]
         if not args.publish.parent.is_dir():
@@ -130,14 +159,17 @@ def run(args: argparse.Namespace) -> int:
                 sink.flush()
 
             results = campaign.run_campaign(specs, args.suite, jobs=args.jobs,
-                                            progress=not args.no_progress, on_result=save)
+                                            progress=not args.no_progress, on_result=save,
+                                            calibration_file=args.calibration)
     wall = time.perf_counter() - t0
     meta = {"suite": args.suite, "command": " ".join(argv),
             "date": datetime.datetime.now().astimezone().isoformat(timespec="seconds"),
             "code": f"{_code_version()}; ECU sha256 " + ", ".join(
                 sorted({str(r.get("ecu_sha256", "not recorded")) for r in results})),
-            "jobs": args.jobs, "wall_s": round(wall, 1)}
-    rep = report.build(results, meta)
+            "jobs": args.jobs, "wall_s": round(wall, 1),
+            "calibration": str(args.calibration) if args.calibration is not None
+            else "ecu/calibration/default.json"}
+    rep = report.build(results, meta, calibration)
     try:
         md = report.write(rep, results, args.out)
     except OSError as err:

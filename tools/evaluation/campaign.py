@@ -14,6 +14,7 @@ import shlex
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -140,13 +141,16 @@ class RunSpec:
             args.append("--no-ride-height")
         return args + ["--log", log_path]
 
-    def reproduce_command(self, suite: str) -> str:
+    def reproduce_command(self, suite: str, calibration_file: Path | None = None) -> str:
         """`shockbench simulate ... --log RUN.log && shockbench replay RUN.log --json`: the
-        run's exact ECU input, then the ECU over it (`shockbench eval --suite SUITE --only
-        RUN_ID` reruns it with the campaign's metrics)."""
+        run's exact ECU input, then the ECU (of `calibration_file`, default the live ECU's
+        calibration) over it (`shockbench eval --suite SUITE --only RUN_ID` reruns it with
+        the campaign's metrics)."""
         log = f"{self.run_id}.log"
-        return (shlex.join(self.simulate_argv(log)) + " && "
-                + shlex.join(["shockbench", "replay", log, "--json"]))
+        replay = ["shockbench", "replay", log, "--json"]
+        if calibration_file is not None:
+            replay += ["--calibration", str(calibration_file)]
+        return shlex.join(self.simulate_argv(log)) + " && " + shlex.join(replay)
 
 
 def _num(x: float) -> str:
@@ -286,9 +290,10 @@ RunEcu = Callable[[Any], Any]
 
 
 def run_one(spec: RunSpec, suite: str = "quick", run_ecu: RunEcu | None = None,
-            calibration: Any = None) -> dict[str, Any]:
+            calibration: Any = None, calibration_file: Path | None = None) -> dict[str, Any]:
     """Simulate `spec`, run the ECU (a fresh core of `calibration`, default the live ECU's)
-    over it, and measure: a JSON-able dict."""
+    over it, and measure: a JSON-able dict. `calibration_file`: where `calibration` came
+    from, if not the default file (for the ECU digest and the reproduce command)."""
     import time
 
     from plant.batch import run_batch
@@ -310,20 +315,23 @@ def run_one(spec: RunSpec, suite: str = "quick", run_ecu: RunEcu | None = None,
     m = metrics.run_metrics(trace, view.speed_kph, spec.health)
     ind = indicators.run_indicators(view)
     return {"run_id": spec.run_id, "spec": spec.as_dict(),
-            "command": spec.reproduce_command(suite), "ecu_sha256": ecu_digest(),
+            "command": spec.reproduce_command(suite, calibration_file),
+            "ecu_sha256": ecu_digest(calibration_file),
             "metrics": m, "indicators": ind,
             "wall_s": {"plant": round(t_sim, 3), "ecu": round(t_ecu, 3)}}
 
 
 def run_campaign(specs: Sequence[RunSpec], suite: str, jobs: int = 1, progress: bool = True,
-                 on_result: Callable[[dict[str, Any]], None] | None = None
-                 ) -> list[dict[str, Any]]:
-    """run_one over `specs` on `jobs` processes; results in the order of `specs`."""
+                 on_result: Callable[[dict[str, Any]], None] | None = None,
+                 calibration_file: Path | None = None) -> list[dict[str, Any]]:
+    """run_one over `specs` on `jobs` processes, with the ECU calibration of
+    `calibration_file` (default: the live ECU's); results in the order of `specs`."""
     from tqdm import tqdm
 
     from tools.evaluation.ecurun import load_calibration
 
-    calibration = load_calibration()  # one firmware + calibration snapshot for every run
+    # one firmware + calibration snapshot for every run
+    calibration = load_calibration(calibration_file)
     jobs = max(1, min(jobs, len(specs)))
     results: dict[str, dict[str, Any]] = {}
     bar = tqdm(total=len(specs), desc=f"eval {suite}", unit="run", disable=not progress,
@@ -331,11 +339,12 @@ def run_campaign(specs: Sequence[RunSpec], suite: str, jobs: int = 1, progress: 
     try:
         if jobs == 1:
             for s in specs:
-                _collect(results, run_one(s, suite, calibration=calibration), bar,
-                         on_result)
+                _collect(results, run_one(s, suite, calibration=calibration,
+                                          calibration_file=calibration_file), bar, on_result)
         else:
             with ProcessPoolExecutor(max_workers=jobs) as pool:
-                futures = [pool.submit(run_one, s, suite, None, calibration) for s in specs]
+                futures = [pool.submit(run_one, s, suite, None, calibration, calibration_file)
+                           for s in specs]
                 for f in as_completed(futures):
                     _collect(results, f.result(), bar, on_result)
     finally:

@@ -77,17 +77,21 @@ class EcuTrace:
         return self.health_q15 / HEALTH_ONE_Q15
 
 
-@functools.lru_cache(maxsize=1)
-def ecu_digest() -> str:
-    """sha256 (12 hex) of the ECU firmware (ecu/core/*.py) and its default calibration, as
-    this process loaded them."""
+@functools.lru_cache(maxsize=4)
+def ecu_digest(calibration_file: Path | None = None) -> str:
+    """sha256 (12 hex) of the ECU firmware (ecu/core/*.py) and its calibration file (default
+    ecu/calibration/default.json), as this process loaded them."""
     import ecu.core.pipeline as pipeline
 
     root = Path(pipeline.__file__).resolve().parents[1]
+    default = root / "calibration" / "default.json"
     h = hashlib.sha256()
-    for f in sorted((root / "core").glob("*.py")) + [root / "calibration" / "default.json"]:
+    for f in sorted((root / "core").glob("*.py")):
         h.update(f.name.encode())
         h.update(f.read_bytes())
+    # the calibration by its content (under the default's name): a copy digests the same
+    h.update(default.name.encode())
+    h.update((calibration_file if calibration_file is not None else default).read_bytes())
     return h.hexdigest()[:12]
 
 
@@ -139,17 +143,19 @@ def default_core(calibration: Any = None) -> Any:
     return build_core(None)
 
 
-def load_calibration() -> Any:
-    """The live ECU's default calibration, loaded once: a campaign passes this one object to
-    every run, and its worker processes fork after the firmware modules were imported, so
-    every run uses the same firmware, calibration and plant even if the files change
-    meanwhile."""
+def load_calibration(calibration_file: Path | None = None) -> Any:
+    """The ECU calibration in `calibration_file` (default: the live ECU's default file),
+    loaded once: a campaign passes this one object to every run, and its worker processes
+    fork after the firmware modules were imported, so every run uses the same firmware,
+    calibration and plant even if the files change meanwhile. Raises
+    ecu.calibration_io.CalibrationError naming the file and the problem."""
     import ecu.core.pipeline  # noqa: F401  (imported before the workers fork)
     import plant.batch  # noqa: F401  (the plant too)
     from ecu.calibration_io import load_calibration as load
 
-    ecu_digest()
-    return load(None)
+    cal = load(calibration_file)
+    ecu_digest(calibration_file)
+    return cal
 
 
 def _counts(result: Any, which: str) -> list[list[int]]:

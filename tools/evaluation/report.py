@@ -46,8 +46,10 @@ TARGET_DETECT_KM = 10.0
 TARGET_MEDIAN_KM = 5.0
 
 
-def build(results: Sequence[dict[str, Any]], meta: dict[str, Any]) -> dict[str, Any]:
-    """All aggregates of a campaign (JSON-able)."""
+def build(results: Sequence[dict[str, Any]], meta: dict[str, Any],
+          calibration: Any = None) -> dict[str, Any]:
+    """All aggregates of a campaign (JSON-able); `calibration`: the ECU calibration the runs
+    had (its plausible load range), default the live ECU's."""
     rows = metrics.corner_rows(results)
     valid_rows = rows
     err_class = metrics.error_by(valid_rows, lambda r: r["road_class"])
@@ -109,7 +111,7 @@ def build(results: Sequence[dict[str, Any]], meta: dict[str, Any]) -> dict[str, 
         "false_alarms": fa,
         "false_sensor_dtcs": metrics.sensor_dtcs(rows),
         "false_amber_lamps": metrics.false_lamps(results),
-        "load_dtcs": metrics.load_dtcs(rows, *_calibrated_load_range()),
+        "load_dtcs": metrics.load_dtcs(rows, *_calibrated_load_range(calibration)),
         "confusion": metrics.confusion(rows),
         "no_verdict": metrics.no_verdict(rows),
         "state_time_share": metrics.state_time_share(rows),
@@ -119,11 +121,13 @@ def build(results: Sequence[dict[str, Any]], meta: dict[str, Any]) -> dict[str, 
     }
 
 
-def _calibrated_load_range() -> tuple[tuple[int, ...], tuple[int, ...]]:
-    """The live ECU calibration's plausible load range per corner (kg): min, max."""
+def _calibrated_load_range(calibration: Any = None
+                           ) -> tuple[tuple[int, ...], tuple[int, ...]]:
+    """The calibration's (default: the live ECU's) plausible load range per corner (kg):
+    min, max."""
     from ecu.calibration_io import load_calibration
 
-    cal = load_calibration(None)
+    cal = calibration if calibration is not None else load_calibration(None)
     return tuple(cal.ms_min_kg), tuple(cal.ms_max_kg)
 
 
@@ -177,7 +181,9 @@ def markdown(rep: dict[str, Any], figures: dict[str, str]) -> str:
          f"- Command: `{m['command']}`", f"- Date: {m['date']}; code: {m.get('code', '-')}",
          f"- {m['runs']} runs, {m['corners']} dampers, {m['distance_km']:.1f} km, "
          f"{m['driving_h']:.2f} h of driving; wall time {m.get('wall_s', 0):.0f} s on "
-         f"{m.get('jobs', 1)} processes", f"- {m['ecu_form']}",
+         f"{m.get('jobs', 1)} processes",
+         f"- ECU calibration: {m.get('calibration', 'ecu/calibration/default.json')}",
+         f"- {m['ecu_form']}",
          "- Ground truth (damper health, distance) comes from the plant; the ECU sees only "
          "the int16 accelerometer counts, the VEHICLE_SPEED raw value and the RIDE_HEIGHT "
          f"values of the cars that have ride-height sensors: {m.get('ride_height_runs', 0)} "
