@@ -10,6 +10,7 @@ import argparse
 import faulthandler
 import importlib
 import io
+import os
 import signal
 import sys
 from types import ModuleType
@@ -64,7 +65,15 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.run(args) or 0)
+        rc = int(args.run(args) or 0)
+        sys.stdout.flush()  # a closed pipe shows here, not at interpreter exit
+        return rc
+    except BrokenPipeError:
+        # the reader went away (`| head`): stop quietly like a Unix tool, and point stdout
+        # at /dev/null so that the interpreter's final flush cannot raise again
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 141  # 128 + SIGPIPE: what a shell reports for a tool the signal stopped
     except CliError as err:
         print(f"shockbench {args.command}: error: {err}", file=sys.stderr)
         return 2
