@@ -7,6 +7,12 @@ force, +9.81 at rest), any constant sample rate >= 100 Hz. Optional ``ride_<c>``
 (corners with accelerometer columns only) carry a ride-height sensor's suspension travel
 in mm, + = compressed from the design ride height (as RIDE_HEIGHT, docs/can.md).
 
+A measurement file in another layout is read through a `CsvLayout`: its own column names
+(`columns`, canonical name -> the file's header name, a leading ``-`` negating the column),
+delimiter, decimal comma and units (g, m/s or mph, ms); the file's other columns are then
+ignored (and listed). An accelerometer column whose median reads below -`FLIPPED_AXIS_G` g
+is refused: the ECU expects specific force, +9.81 at rest, so its axis points down.
+
 - Validation (`CsvError`, one line naming the line and column): unknown, duplicate or
   missing columns, text / NaN / infinity in a number, time not strictly increasing, sample
   times off the uniform grid by more than `JITTER_TOLERANCE` of a period (a dropped sample, a
@@ -55,8 +61,60 @@ SPEED_MAX_KPH = 0xFFFF / 128.0
 MAX_RATIO_DENOMINATOR = 1000
 
 
+FLIPPED_AXIS_G = 0.5
+G_MPS2 = 9.80665
+ACCEL_UNITS_MPS2 = {"mps2": 1.0, "g": G_MPS2}
+SPEED_UNITS_KPH = {"kph": 1.0, "mps": 3.6, "mph": 1.609344}
+TIME_UNITS_S = {"s": 1.0, "ms": 1e-3}
+
+
 class CsvError(ValueError):
     """Bad input CSV; the message names the line and column."""
+
+
+@dataclass(frozen=True)
+class CsvLayout:
+    """How a measurement file differs from the format of `shockbench simulate --csv`."""
+
+    columns: dict[str, str] = field(default_factory=dict)
+    """Canonical column (time_s, speed_kph, body_<c>, wheel_<c>, ride_<c>) -> the file's
+    header name; a leading '-' negates the column (unless the header has that name)."""
+    delimiter: str = ","
+    decimal_comma: bool = False
+    accel_unit: str = "mps2"
+    speed_unit: str = "kph"
+    time_unit: str = "s"
+
+    def __post_init__(self) -> None:
+        allowed = set(expected_columns(CSV_CORNERS, CSV_CORNERS))
+        unknown = sorted(set(self.columns) - allowed)
+        if unknown:
+            raise CsvError(f"unknown column(s) {', '.join(unknown)} to map (expected time_s, "
+                           "speed_kph, body_<c>, wheel_<c>, ride_<c> for c in fl fr rl rr)")
+        if any(not v.lstrip("-").strip() for v in self.columns.values()):
+            raise CsvError("a mapped column needs the file's header name")
+        if len(self.delimiter) != 1 or self.delimiter in '."\r\n' or (
+                self.decimal_comma and self.delimiter == ","):
+            raise CsvError(f"delimiter {self.delimiter!r}: one character, not a quote, a point "
+                           "or a line break, and not ',' with a decimal comma")
+        for name, value, units in (("accel unit", self.accel_unit, ACCEL_UNITS_MPS2),
+                                   ("speed unit", self.speed_unit, SPEED_UNITS_KPH),
+                                   ("time unit", self.time_unit, TIME_UNITS_S)):
+            if value not in units:
+                raise CsvError(f"{name} {value!r}: expected one of {', '.join(units)}")
+
+    @property
+    def mapped(self) -> bool:
+        """True if the file has its own column names (its other columns are ignored)."""
+        return bool(self.columns)
+
+
+@dataclass(frozen=True)
+class _Column:
+    name: str  # canonical
+    index: int  # in the file's rows
+    source: str  # the file's header name
+    sign: float
 
 
 @dataclass
@@ -71,6 +129,7 @@ class MeasuredData:
     wheel_mps2: dict[str, np.ndarray]
     rate_hz: float
     ride_mm: dict[str, np.ndarray] = field(default_factory=dict)  # ride_<c> columns
+    ignored_columns: tuple[str, ...] = ()  # the file's columns a CsvLayout left unmapped
 
 
 @dataclass
@@ -94,33 +153,83 @@ def expected_columns(corners: tuple[str, ...], ride: tuple[str, ...] = ()) -> li
     return cols + [f"ride_{c}" for c in ride]
 
 
-def _header(path: Path, first: str) -> list[str]:
-    names = [n.strip() for n in first.rstrip("\r\n").split(",")]
+DEFAULT_LAYOUT = CsvLayout()
+
+
+def _split_header(first: str, layout: CsvLayout) -> list[str]:
+    row = next(csv.reader([first.rstrip("\r\n")], delimiter=layout.delimiter), [])
+    return [n.strip() for n in row]
+
+
+def _columns(path: Path, first: str, layout: CsvLayout) -> tuple[list[_Column], int, list[str]]:
+    """The columns to read (canonical names, file positions, signs), the header's field
+    count and the file's columns left unmapped; CsvError naming the problem."""
+    names = _split_header(first, layout)
     allowed = set(expected_columns(CSV_CORNERS, CSV_CORNERS))
-    seen: set[str] = set()
-    for k, name in enumerate(names, 1):
-        if name not in allowed:
-            raise CsvError(f"{path}: line 1, column {k}: unknown column {name!r} (expected "
-                           f"time_s, speed_kph, body_<c>, wheel_<c> and optionally ride_<c> "
-                           f"for c in fl fr rl rr)")
-        if name in seen:
-            raise CsvError(f"{path}: line 1, column {k}: column {name!r} appears twice")
-        seen.add(name)
+    cols: list[_Column] = []
+    ignored: list[str] = []
+    if not layout.mapped:
+        seen: set[str] = set()
+        for k, name in enumerate(names, 1):
+            if name not in allowed:
+                raise CsvError(f"{path}: line 1, column {k}: unknown column {name!r} (expected "
+                               f"time_s, speed_kph, body_<c>, wheel_<c> and optionally ride_<c> "
+                               f"for c in fl fr rl rr; a file with its own column names: "
+                               f"--column NAME=HEADER)")
+            if name in seen:
+                raise CsvError(f"{path}: line 1, column {k}: column {name!r} appears twice")
+            seen.add(name)
+            cols.append(_Column(name, k - 1, name, 1.0))
+    else:
+        position: dict[str, int] = {}
+        for k, name in enumerate(names):
+            if name in position:
+                raise CsvError(f"{path}: line 1, column {k + 1}: column {name!r} appears twice")
+            position[name] = k
+        mapping = dict(layout.columns)
+        for canon in sorted(allowed - set(mapping)):
+            if canon in position:
+                mapping[canon] = canon  # already named as the ECU's columns
+        used: set[int] = set()
+        for canon, source in mapping.items():
+            sign = 1.0
+            if source not in position and source.startswith("-"):
+                source, sign = source[1:].strip(), -1.0
+            if source not in position:
+                raise CsvError(f"{path}: line 1: no column {source!r} (mapped to {canon}) in the "
+                               f"header ({', '.join(repr(n) for n in names[:12])}"
+                               f"{', ...' if len(names) > 12 else ''})")
+            if position[source] in used:
+                raise CsvError(f"{path}: line 1: column {source!r} is mapped twice")
+            used.add(position[source])
+            cols.append(_Column(canon, position[source], source, sign))
+        cols.sort(key=lambda c: c.index)
+        ignored = [n for k, n in enumerate(names) if k not in used]
+    seen_canon = {c.name for c in cols}
     for name in ("time_s", "speed_kph"):
-        if name not in seen:
+        if name not in seen_canon:
             raise CsvError(f"{path}: line 1: missing column {name!r}")
-    corners = tuple(c for c in CSV_CORNERS if f"body_{c}" in seen or f"wheel_{c}" in seen)
+    corners = tuple(c for c in CSV_CORNERS
+                    if f"body_{c}" in seen_canon or f"wheel_{c}" in seen_canon)
     if not corners:
         raise CsvError(f"{path}: line 1: no accelerometer column (body_<c>, wheel_<c>)")
     for c in corners:
         for name in (f"body_{c}", f"wheel_{c}"):
-            if name not in seen:
+            if name not in seen_canon:
                 raise CsvError(f"{path}: line 1: missing column {name!r} (corner {c} needs "
                                f"body_{c} and wheel_{c})")
     for c in CSV_CORNERS:
-        if f"ride_{c}" in seen and c not in corners:
+        if f"ride_{c}" in seen_canon and c not in corners:
             raise CsvError(f"{path}: line 1: column 'ride_{c}' without body_{c} and wheel_{c}")
-    return names
+    return cols, len(names), ignored
+
+
+def _label(col: _Column) -> str:
+    return col.name if col.source == col.name else f"{col.name} ({col.source!r})"
+
+
+def _cell(text: str, layout: CsvLayout) -> float:
+    return float(text.replace(",", ".") if layout.decimal_comma else text)
 
 
 def _row_lines(path: Path) -> list[int]:
@@ -134,80 +243,111 @@ def _row_lines(path: Path) -> list[int]:
     return out
 
 
-def _locate_parse_error(path: Path, names: list[str]) -> CsvError:
+def _locate_parse_error(path: Path, cols: list[_Column], n_fields: int,
+                        layout: CsvLayout) -> CsvError:
     """The first cell numpy could not read, found by a plain line-by-line scan."""
     with path.open(encoding="utf-8", errors="replace", newline="") as f:
-        rows = csv.reader(f)
+        rows = csv.reader(f, delimiter=layout.delimiter)
         next(rows, None)
         for lineno, row in enumerate(rows, 2):
             if not row or not "".join(row).strip():
                 continue
-            if len(row) != len(names):
+            if len(row) != n_fields:
                 return CsvError(f"{path}: line {lineno}: {len(row)} fields, the header has "
-                                f"{len(names)}")
-            for k, cell in enumerate(row):
+                                f"{n_fields}")
+            for col in cols:
+                cell = row[col.index]
                 try:
-                    value = float(cell)
+                    value = _cell(cell, layout)
                 except ValueError:
-                    return CsvError(f"{path}: line {lineno}, column {names[k]}: {cell.strip()!r} "
-                                    f"is not a number")
+                    return CsvError(f"{path}: line {lineno}, column {_label(col)}: "
+                                    f"{cell.strip()!r} is not a number")
                 if not math.isfinite(value):
-                    return CsvError(f"{path}: line {lineno}, column {names[k]}: {cell.strip()} "
-                                    f"is not a finite number")
+                    return CsvError(f"{path}: line {lineno}, column {_label(col)}: "
+                                    f"{cell.strip()} is not a finite number")
     return CsvError(f"{path}: cannot be read as CSV")
 
 
-def read_measured_csv(path: str | PathLike[str]) -> MeasuredData:
+def read_measured_csv(path: str | PathLike[str],
+                      layout: CsvLayout = DEFAULT_LAYOUT) -> MeasuredData:
     """Read and validate a measured CSV (see the module docstring); CsvError if bad."""
     path = Path(path)
     try:
-        with path.open(encoding="utf-8", errors="replace") as f:
+        with path.open(encoding="utf-8-sig", errors="replace") as f:  # a BOM (Excel) goes
             first = f.readline()
     except OSError as err:
         raise CsvError(f"{path}: {err.strerror or err}") from None
     if not first.strip():
         raise CsvError(f"{path}: line 1: empty file, expected a header line")
-    names = _header(path, first)
+    cols, n_fields, ignored = _columns(path, first, layout)
     try:
-        data = np.loadtxt(path, delimiter=",", skiprows=1, dtype=np.float64, ndmin=2,
-                          comments=None, encoding="utf-8")
+        data = np.loadtxt(path, delimiter=layout.delimiter, skiprows=1, dtype=np.float64,
+                          ndmin=2, comments=None, encoding="utf-8", quotechar='"',
+                          usecols=[c.index for c in cols] if layout.mapped else None,
+                          converters=(lambda text: _cell(text, layout))
+                          if layout.decimal_comma else None)
     except ValueError:
-        raise _locate_parse_error(path, names) from None
+        raise _locate_parse_error(path, cols, n_fields, layout) from None
     if data.shape[0] < 2:
         raise CsvError(f"{path}: {data.shape[0]} data rows, need at least 2")
-    if data.shape[1] != len(names):
-        raise _locate_parse_error(path, names)
+    if data.shape[1] != len(cols):
+        raise _locate_parse_error(path, cols, n_fields, layout)
+    if layout.mapped and _field_counts_differ(path, n_fields, layout):
+        raise _locate_parse_error(path, cols, n_fields, layout)
     bad = ~np.isfinite(data)
     if bad.any():
-        row, col = np.argwhere(bad)[0]
+        row, k = np.argwhere(bad)[0]
         line = _row_lines(path)[row]
-        raise CsvError(f"{path}: line {line}, column {names[col]}: {data[row, col]} is not a "
-                       f"finite number")
-    cols = {n: data[:, k] for k, n in enumerate(names)}
-    t = cols["time_s"]
+        raise CsvError(f"{path}: line {line}, column {_label(cols[k])}: {data[row, k]} is not "
+                       f"a finite number")
+    scale = {"time_s": TIME_UNITS_S[layout.time_unit],
+             "speed_kph": SPEED_UNITS_KPH[layout.speed_unit]}
+    accel = ACCEL_UNITS_MPS2[layout.accel_unit]
+    values = {c.name: data[:, k] * (c.sign * scale.get(c.name, 1.0 if c.name.startswith("ride_")
+                                                        else accel))
+              for k, c in enumerate(cols)}
+    by_name = {c.name: c for c in cols}
+    for name, v in values.items():
+        if name.startswith(("body_", "wheel_")) and np.median(v) < -FLIPPED_AXIS_G * G_MPS2:
+            raise CsvError(f"{path}: column {_label(by_name[name])}: median "
+                           f"{np.median(v):.3g} m/s^2; an accelerometer at rest reads +9.81 "
+                           f"(specific force, axis up), so this axis points down: negate it "
+                           f"(--column {name}=-{by_name[name].source})")
+    t = values["time_s"]
+    time_label = _label(by_name["time_s"])
     dt = np.diff(t)
     if (dt <= 0).any():
         row = int(np.argmax(dt <= 0)) + 1
         line = _row_lines(path)[row]
-        raise CsvError(f"{path}: line {line}, column time_s: time {t[row]:g} s does not "
+        raise CsvError(f"{path}: line {line}, column {time_label}: time {t[row]:g} s does not "
                        f"increase (previous {t[row - 1]:g} s)")
     period_s = (t[-1] - t[0]) / (len(t) - 1)
     off = np.abs(t - (t[0] + period_s * np.arange(len(t))))
     if (off > JITTER_TOLERANCE * period_s).any():
         row = int(np.argmax(off > JITTER_TOLERANCE * period_s))
         line = _row_lines(path)[row]
-        raise CsvError(f"{path}: line {line}, column time_s: uneven sampling, time {t[row]:g} s "
-                       f"is {off[row] * 1e3:.3g} ms off the {1.0 / period_s:.6g} Hz grid "
-                       f"(tolerance {JITTER_TOLERANCE:g} of a period)")
+        raise CsvError(f"{path}: line {line}, column {time_label}: uneven sampling, time "
+                       f"{t[row]:g} s is {off[row] * 1e3:.3g} ms off the {1.0 / period_s:.6g} "
+                       f"Hz grid (tolerance {JITTER_TOLERANCE:g} of a period)")
     rate_hz = 1.0 / period_s
     if rate_hz < MIN_RATE_HZ * (1 - 1e-9):
-        raise CsvError(f"{path}: lines 2-{_row_lines(path)[-1]}, column time_s: sample rate "
-                       f"{rate_hz:.6g} Hz is below {MIN_RATE_HZ:g} Hz")
-    corners = tuple(c for c in CSV_CORNERS if f"body_{c}" in cols)
-    return MeasuredData(str(path), t, cols["speed_kph"], corners,
-                        {c: cols[f"body_{c}"] for c in corners},
-                        {c: cols[f"wheel_{c}"] for c in corners}, rate_hz,
-                        {c: cols[f"ride_{c}"] for c in corners if f"ride_{c}" in cols})
+        raise CsvError(f"{path}: lines 2-{_row_lines(path)[-1]}, column {time_label}: sample "
+                       f"rate {rate_hz:.6g} Hz is below {MIN_RATE_HZ:g} Hz")
+    corners = tuple(c for c in CSV_CORNERS if f"body_{c}" in values)
+    return MeasuredData(str(path), t, values["speed_kph"], corners,
+                        {c: values[f"body_{c}"] for c in corners},
+                        {c: values[f"wheel_{c}"] for c in corners}, rate_hz,
+                        {c: values[f"ride_{c}"] for c in corners if f"ride_{c}" in values},
+                        tuple(ignored))
+
+
+def _field_counts_differ(path: Path, n_fields: int, layout: CsvLayout) -> bool:
+    """With usecols numpy reads rows of any length; a row with fewer or more fields than
+    the header is still an error (a cut or merged line)."""
+    with path.open(encoding="utf-8", errors="replace", newline="") as f:
+        rows = csv.reader(f, delimiter=layout.delimiter)
+        next(rows, None)
+        return any(row and "".join(row).strip() and len(row) != n_fields for row in rows)
 
 
 def resample_ratio(rate_hz: float, bus_rate_hz: int) -> tuple[int, int]:
