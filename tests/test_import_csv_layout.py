@@ -40,7 +40,9 @@ def _foreign(path: Path, d: dict[str, np.ndarray]) -> Path:
             "v_Fzg [m/s]": d["speed_kph"] / 3.6, "AccZ Body FL [g]": -d["body_fl"] / G,
             "AccZ Wheel FL [g]": -d["wheel_fl"] / G, "Travel FL [mm]": d["ride_fl"],
             "Steer [deg]": np.zeros_like(d["time_s"])}
-    lines = [";".join(f'"{k}"' for k in cols)]
+    names = [*cols]
+    names[-1] = "Temp [C]"  # two channels of one name: harmless while neither is mapped
+    lines = [";".join(f'"{k}"' for k in names)]
     for row in np.column_stack(list(cols.values())):
         lines.append(";".join(f"{x:.12g}".replace(".", ",") for x in row))
     path.write_text("\n".join(lines) + "\n", encoding="utf-8-sig")  # with a BOM, as Excel
@@ -77,7 +79,7 @@ def test_a_foreign_layout_gives_the_frames_of_the_same_data_in_the_simulate_form
     assert cli.main(["import-csv", str(_foreign(tmp_path / "foreign.csv", d)), "-o", str(out),
                      *FOREIGN_ARGS]) == 0
     summary = capsys.readouterr().out
-    assert "ignored columns: Temp [C], Steer [deg]" in summary
+    assert "ignored columns: Temp [C], Temp [C]" in summary
     ref_frames, frames = _frames(ref), _frames(out)
     assert len(frames) == len(ref_frames) > 600  # 2 s: 400 ACCEL_FL, 100 RIDE_HEIGHT, ...
     assert frames == ref_frames
@@ -99,7 +101,8 @@ def test_an_axis_pointing_down_is_refused_with_the_negation_to_use(
     (_args({"body_xx": "Temp [C]"}), "unknown column(s) body_xx to map"),
     ([*FOREIGN_ARGS, "--column", "speed_kph"], "expected NAME=HEADER"),
     (_args(delimiter=","), "not ',' with a decimal comma"),
-    (_args({"body_fl": "Temp [C]", "wheel_fl": "Temp [C]"}), "'Temp [C]' is mapped twice"),
+    (_args({"body_fl": "Travel FL [mm]"}), "'Travel FL [mm]' is mapped twice"),
+    (_args({"body_fl": "Temp [C]"}), "'Temp [C]' (mapped to body_fl) appears twice"),
 ])
 def test_a_layout_that_does_not_fit_the_file_is_a_one_line_error(
         args: list[str], text: str, tmp_path: Path,

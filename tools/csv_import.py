@@ -182,10 +182,11 @@ def _columns(path: Path, first: str, layout: CsvLayout) -> tuple[list[_Column], 
             cols.append(_Column(name, k - 1, name, 1.0))
     else:
         position: dict[str, int] = {}
+        twice: set[str] = set()  # an error only if mapped: unused channels may repeat names
         for k, name in enumerate(names):
             if name in position:
-                raise CsvError(f"{path}: line 1, column {k + 1}: column {name!r} appears twice")
-            position[name] = k
+                twice.add(name)
+            position.setdefault(name, k)
         mapping = dict(layout.columns)
         for canon in sorted(allowed - set(mapping)):
             if canon in position:
@@ -199,6 +200,9 @@ def _columns(path: Path, first: str, layout: CsvLayout) -> tuple[list[_Column], 
                 raise CsvError(f"{path}: line 1: no column {source!r} (mapped to {canon}) in the "
                                f"header ({', '.join(repr(n) for n in names[:12])}"
                                f"{', ...' if len(names) > 12 else ''})")
+            if source in twice:
+                raise CsvError(f"{path}: line 1: column {source!r} (mapped to {canon}) appears "
+                               "twice in the header")
             if position[source] in used:
                 raise CsvError(f"{path}: line 1: column {source!r} is mapped twice")
             used.add(position[source])
