@@ -121,3 +121,20 @@ def test_a_cut_line_in_a_mapped_file_is_named(tmp_path: Path,
     src.write_text("\n".join(lines) + "\n")
     assert cli.main(["import-csv", str(src), "-o", str(tmp_path / "o.log"), *FOREIGN_ARGS]) == 2
     assert "line 51: 4 fields, the header has 7" in capsys.readouterr().err
+
+
+def test_gravity_removed_data_is_refused_then_restored_by_add_gravity(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    d = _data()
+    ref = tmp_path / "ref.log"
+    assert cli.main(["import-csv", str(_canonical(tmp_path / "ref.csv", d)), "-o", str(ref)]) == 0
+    free = {**d, "body_fl": d["body_fl"] - G, "wheel_fl": d["wheel_fl"] - G}
+    src = _canonical(tmp_path / "free.csv", free)
+    out = tmp_path / "free.log"
+    assert cli.main(["import-csv", str(src), "-o", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "column body_fl" in err and "gravity had been removed" in err
+    assert "--add-gravity" in err and "\n" not in err and not out.exists()
+    assert cli.main(["import-csv", str(src), "-o", str(out), "--add-gravity"]) == 0
+    assert _frames(out) == _frames(ref)
+

@@ -48,6 +48,9 @@ def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
                         help="unit of the speed column (default km/h)")
     parser.add_argument("--time-unit", choices=("s", "ms"), default="s",
                         help="unit of the time column (default s)")
+    parser.add_argument("--add-gravity", action="store_true",
+                        help="the accelerations have gravity removed (0 at rest): add +1 g, "
+                             "as the ECU expects specific force")
     parser.set_defaults(run=run)
     return parser
 
@@ -65,7 +68,7 @@ def _layout(args: argparse.Namespace) -> Any:
         columns[name.strip()] = header.strip()
     delimiter = "\t" if args.delimiter in ("tab", "\\t") else args.delimiter
     return CsvLayout(columns, delimiter, args.decimal_comma, args.accel_unit, args.speed_unit,
-                     args.time_unit)
+                     args.time_unit, args.add_gravity)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -10,8 +10,9 @@ in mm, + = compressed from the design ride height (as RIDE_HEIGHT, docs/can.md).
 A measurement file in another layout is read through a `CsvLayout`: its own column names
 (`columns`, canonical name -> the file's header name, a leading ``-`` negating the column),
 delimiter, decimal comma and units (g, m/s or mph, ms); the file's other columns are then
-ignored (and listed). An accelerometer column whose median reads below -`FLIPPED_AXIS_G` g
-is refused: the ECU expects specific force, +9.81 at rest, so its axis points down.
+ignored (and listed). The ECU expects specific force, +9.81 at rest: an accelerometer
+column whose median reads below -`FLIPPED_AXIS_G` g (an axis pointing down: negate it) or
+within +-`FLIPPED_AXIS_G` g of 0 (gravity removed: `add_gravity`) is refused.
 
 - Validation (`CsvError`, one line naming the line and column): unknown, duplicate or
   missing columns, text / NaN / infinity in a number, time not strictly increasing, sample
@@ -84,6 +85,8 @@ class CsvLayout:
     accel_unit: str = "mps2"
     speed_unit: str = "kph"
     time_unit: str = "s"
+    add_gravity: bool = False
+    """The file's accelerations have gravity removed (0 at rest): add +1 g back."""
 
     def __post_init__(self) -> None:
         allowed = set(expected_columns(CSV_CORNERS, CSV_CORNERS))
@@ -312,11 +315,21 @@ def read_measured_csv(path: str | PathLike[str],
               for k, c in enumerate(cols)}
     by_name = {c.name: c for c in cols}
     for name, v in values.items():
-        if name.startswith(("body_", "wheel_")) and np.median(v) < -FLIPPED_AXIS_G * G_MPS2:
-            raise CsvError(f"{path}: column {_label(by_name[name])}: median "
-                           f"{np.median(v):.3g} m/s^2; an accelerometer at rest reads +9.81 "
-                           f"(specific force, axis up), so this axis points down: negate it "
+        if not name.startswith(("body_", "wheel_")):
+            continue
+        if layout.add_gravity:
+            v += G_MPS2
+        median = float(np.median(v))
+        if median < -FLIPPED_AXIS_G * G_MPS2:
+            raise CsvError(f"{path}: column {_label(by_name[name])}: median {median:.3g} "
+                           f"m/s^2; an accelerometer at rest reads +9.81 (specific force, "
+                           f"axis up), so this axis points down: negate it "
                            f"(--column {name}=-{by_name[name].source})")
+        if median < FLIPPED_AXIS_G * G_MPS2:
+            raise CsvError(f"{path}: column {_label(by_name[name])}: median {median:.3g} "
+                           f"m/s^2, about 0 at rest as if gravity had been removed; the ECU "
+                           f"expects specific force (+9.81 at rest) and would flag the "
+                           f"sensor's level: add it back with --add-gravity")
     t = values["time_s"]
     time_label = _label(by_name["time_s"])
     dt = np.diff(t)
