@@ -5,27 +5,13 @@ sample above the p95."""
 
 from __future__ import annotations
 
-import importlib.util
-import sys
 from pathlib import Path
-from types import ModuleType
 
 import pytest
 
-REPO = Path(__file__).resolve().parents[1]
+from tests.benchmark_module import load_benchmark
 
-
-def _error_spread() -> ModuleType:
-    spec = importlib.util.spec_from_file_location(
-        "error_spread", REPO / "benchmarks" / "error_spread.py")
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod  # its dataclasses look their module up there
-    spec.loader.exec_module(mod)
-    return mod
-
-
-es = _error_spread()
+es = load_benchmark("error_spread")
 
 
 def _row(run_id: str, corner: str, h_true: float, error: float, duration_s: int = 300,

@@ -6,28 +6,17 @@ contact damping 500 Ns/m)."""
 from __future__ import annotations
 
 import dataclasses
-import importlib.util
-from pathlib import Path
 
 import numpy as np
 
 from plant import bumpstop
+from tests.benchmark_module import load_benchmark
 from tools.evaluation.campaign import suite_runs
-
-REPO = Path(__file__).resolve().parents[1]
-
-
-def _what_if():
-    spec = importlib.util.spec_from_file_location("what_if", REPO / "benchmarks" / "what_if.py")
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
 
 
 def test_no_stop_damping_changes_only_the_bumpers_contact_damping() -> None:
     run = next(s for s in suite_runs("full") if s.load_front_kg and s.load_front_kg > 660)
-    changed = _what_if().no_stop_damping(run)
+    changed = load_benchmark("what_if").no_stop_damping(run)
     assert changed.run_id == run.run_id and changed.seed == run.seed
     drawn, plain = run.scenario(), changed.scenario()
     for axle in ("front", "rear"):

@@ -46,7 +46,7 @@ import can
 import numpy as np
 from scipy import signal
 
-from dbc import ACCEL_LSB_MPS2, accel_sample_rate_hz
+from dbc import ACCEL_LSB_MPS2, STANDARD_GRAVITY_MPS2, accel_sample_rate_hz
 from plant.frames import ignition_off_frame, iter_frames
 from plant.ride_height import RAW_MAX as RIDE_MAX
 from plant.ride_height import RAW_MIN as RIDE_MIN
@@ -63,8 +63,7 @@ MAX_RATIO_DENOMINATOR = 1000
 
 
 FLIPPED_AXIS_G = 0.5
-G_MPS2 = 9.80665
-ACCEL_UNITS_MPS2 = {"mps2": 1.0, "g": G_MPS2}
+ACCEL_UNITS_MPS2 = {"mps2": 1.0, "g": STANDARD_GRAVITY_MPS2}
 SPEED_UNITS_KPH = {"kph": 1.0, "mps": 3.6, "mph": 1.609344}
 TIME_UNITS_S = {"s": 1.0, "ms": 1e-3}
 
@@ -318,14 +317,14 @@ def read_measured_csv(path: str | PathLike[str],
         if not name.startswith(("body_", "wheel_")):
             continue
         if layout.add_gravity:
-            v += G_MPS2
+            v += STANDARD_GRAVITY_MPS2
         median = float(np.median(v))
-        if median < -FLIPPED_AXIS_G * G_MPS2:
+        if median < -FLIPPED_AXIS_G * STANDARD_GRAVITY_MPS2:
             raise CsvError(f"{path}: column {_label(by_name[name])}: median {median:.3g} "
                            f"m/s^2; an accelerometer at rest reads +9.81 (specific force, "
                            f"axis up), so this axis points down: negate it "
                            f"(--column {name}=-{by_name[name].source})")
-        if median < FLIPPED_AXIS_G * G_MPS2:
+        if median < FLIPPED_AXIS_G * STANDARD_GRAVITY_MPS2:
             raise CsvError(f"{path}: column {_label(by_name[name])}: median {median:.3g} "
                            f"m/s^2, about 0 at rest as if gravity had been removed; the ECU "
                            f"expects specific force (+9.81 at rest) and would flag the "
