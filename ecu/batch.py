@@ -987,10 +987,13 @@ def _kernel(k, phase, t_end, body_in, wheel_in, ok_in, ride_in, fresh_in,
                 _report(i, r, ign, status, deb, failed, healing, aging, dcfg)
             if window_end and cnt4[7, c]:
                 ld = 1  # DamperEstimator.load_implausible
-                if cnt4[13, c] == 7 and (
-                        cnt4[8, c] < cal_rem[10, c] or cnt4[8, c] > cal_rem[6, c]
-                        or not _rh_at_nb(cnt4, c, cal_rem[14, c], rh_min_n, rh_shift)):
-                    ld = 2
+                if cnt4[13, c] == 7:
+                    m_rh = _ride_load_trusted_nb(cnt4, c, _ride_load_nb(cnt4, c, cs, cal_rem),
+                                                 cs, cal_rem)
+                    if not (m_rh and m_rh <= cal_rem[6, c]) and (
+                            cnt4[8, c] < cal_rem[10, c] or cnt4[8, c] > cal_rem[6, c]
+                            or not _rh_at_nb(cnt4, c, cal_rem[14, c], rh_min_n, rh_shift)):
+                        ld = 2
                 _report(36 + c, ld, ign, status, deb, failed, healing, aging, dcfg)
         if window_end:
             for c in range(4):

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import signal
 
-from dbc import ACCEL_LSB_MPS2
+from dbc import ACCEL_LSB_MPS2, STANDARD_GRAVITY_MPS2
 from ecu.core.calibration import Calibration
 
 FS_HZ = 200
@@ -20,7 +20,7 @@ IN_SHIFT = 8
 MPS_PER_Q8V = ACCEL_LSB_MPS2 * T_S / (1 << IN_SHIFT)
 #: m of relative displacement per q8x unit.
 M_PER_Q8X = ACCEL_LSB_MPS2 * T_S * T_S / (1 << IN_SHIFT)
-GRAVITY_MPS2 = 9.80665
+GRAVITY_MPS2 = STANDARD_GRAVITY_MPS2
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,9 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
-GRAVITY_MPS2 = 9.80665  # the same constant as dbc.STANDARD_GRAVITY_MPS2
+from dbc import STANDARD_GRAVITY_MPS2
+
+GRAVITY_MPS2 = STANDARD_GRAVITY_MPS2
 
 
 @dataclass(frozen=True)

@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from dbc import STANDARD_GRAVITY_MPS2
 from tools.cli import CliError
 
 if TYPE_CHECKING:
@@ -22,7 +23,7 @@ DAMPERS = (("nominal", "nominal", "tab:red"), ("degraded20", "20 % degraded", "t
            ("degraded30", "30 % degraded", "tab:blue"))
 ROADS = ("D", "E")
 ROAD_LENGTH_M = 100.0
-G = 9.80665
+G = STANDARD_GRAVITY_MPS2
 
 
 def add_subparser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:

@@ -649,9 +649,15 @@ class DamperEstimator:
 
     def load_implausible(self, c: int) -> bool:
         """NO_VERDICT_LOAD for a load fault: out of range, or reading light on a corner
-        whose ride height does not explain it (a corner at its stop reads light by physics)."""
-        return self.state[c] == NO_VERDICT_LOAD and (
-            self._load_out(c) or not self._rh_past_load_range(c))
+        whose ride height does not explain it (a corner at its stop reads light by physics).
+        A trusted ride load inside the calibrated range is no load fault: the estimate is
+        stiffened (strut friction, stop contacts), the car's load is not wrong."""
+        if self.state[c] != NO_VERDICT_LOAD:
+            return False
+        m = self.ride_load_kg(c)
+        if m and m <= self.cal.ms_max_kg[c]:
+            return False
+        return self._load_out(c) or not self._rh_past_load_range(c)
 
     # ------------------------------------------------------------------ outputs
     def vrel_rms_raw(self, c: int) -> int:

@@ -149,12 +149,12 @@ def _corner_load(spec: dict[str, Any], corner: str) -> tuple[float, Any]:
 def stop_clearance_mm(spec: dict[str, Any], corner: str) -> float:
     """Ground truth: the corner's static clearance to its jounce bumper (mm; negative =
     resting on it, read off the spring alone), from the run's load and spring tolerance."""
-    from plant.params import BumpstopParams
+    from plant.params import GRAVITY_MPS2, BumpstopParams
 
     load, base = _corner_load(spec, corner)
     ks = base.ks_n_per_m * float(spec.get("spring_scale_front" if corner.startswith("F")
                                           else "spring_scale_rear", 1.0) or 1.0)
-    sag_m = (load - base.ms_kg) * 9.80665 / ks
+    sag_m = (load - base.ms_kg) * GRAVITY_MPS2 / ks
     return round(1000.0 * (BumpstopParams().free_travel_m - sag_m), 2)
 
 
