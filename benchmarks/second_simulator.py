@@ -138,14 +138,17 @@ def one(run: dict[str, Any], calibration: Path | None = None,
     core = default_core(load_calibration(calibration)) if calibration is not None else None
     trace = run_ecu(ecu_in, core, batch=True)
     m = metrics.run_metrics(trace, ecu_in.speed_kph, [run["health"][c] for c in CORNERS])
+    rear_kg = run["load_front_kg"] * second_sim.REAR_MS_DESIGN_KG / second_sim.MS_DESIGN_KG
     for c, row in zip(CORNERS, m["corners"], strict=True):  # static clearance to the stop
         static_m = float(np.median(sig.travel_m[c]))
         row["static_clearance_mm"] = round((static_m + drive.stop_gap_compression_m) * 1e3, 1)
+        row["load_kg"] = run["load_front_kg"] if c[0] == "f" else rear_kg
     return {"run_id": run["run"], "spec": run, "metrics": m}
 
 
-def summary(results: list[dict[str, Any]]) -> dict[str, Any]:
-    """The campaign's target metrics (`tools.evaluation.metrics`) over every corner."""
+def summary(results: list[dict[str, Any]], calibration: Path | None = None) -> dict[str, Any]:
+    """The campaign's target metrics (`tools.evaluation.metrics`) over every corner; load
+    DTCs against the calibrated load range of `calibration` (default: the shipped one)."""
     rows = []
     for r in results:
         for c in r["metrics"]["corners"]:
@@ -156,6 +159,7 @@ def summary(results: list[dict[str, Any]]) -> dict[str, Any]:
                          "distance_km": r["metrics"]["distance_km"],
                          "driving_s": r["metrics"]["driving_s"]})
     errors = metrics.error_by(rows, lambda r: "all")["all"]
+    cal = load_calibration(calibration)
     return {
         "corners": len(rows),
         "false_alarms": metrics.false_alarms(rows),
@@ -163,6 +167,7 @@ def summary(results: list[dict[str, Any]]) -> dict[str, Any]:
         "valid_error_p95": errors["samples_p95"],
         "valid_error_p95_by_class": {c: e["samples_p95"] for c, e in
                                      metrics.error_by(rows, lambda r: r["road_class"]).items()},
+        "load_dtcs": metrics.load_dtcs(rows, cal.ms_min_kg, cal.ms_max_kg),
         "state_share_pct": {s: round(100 * v, 1)
                             for s, v in metrics.state_time_share(rows).items()},
         "rows": rows,
@@ -198,7 +203,7 @@ def main() -> int:
                 for r in runs(args.max_s, args.stress, args.seed_offset, args.heavy)]
         results = list(pool.map(one, grid, [args.calibration] * len(grid),
                                 [args.ride_height] * len(grid)))
-    s = summary(results)
+    s = summary(results, args.calibration)
     print(f"{len(results)} runs, {s['corners']} corners, {time.perf_counter() - t0:.0f} s")
     fa, det = s["false_alarms"], s["detection"]
     print(f"false service damper (h >= 0.9): {fa['false_dtcs']} of {fa['healthy_corners']}")
@@ -208,6 +213,8 @@ def main() -> int:
     print(f"valid-estimate error p95 (every valid 1 s sample): "
           f"{'-' if p95 is None else f'{p95:.3f}'}; by class {s['valid_error_p95_by_class']}")
     print(f"state time share %: {s['state_share_pct']}")
+    print("load DTCs confirmed: " + "; ".join(
+        f"{v['with_load_dtc']} of {v['corners']} corners {k}" for k, v in s["load_dtcs"].items()))
     for r in s["rows"]:
         wrong = r["false_dtc"] or (r["health_true"] <= 0.75 and not r["confirmed"])
         if wrong:
