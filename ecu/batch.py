@@ -1167,6 +1167,9 @@ class BatchEcu:
         calibration and DTC memory are copied; `core` itself is left as it is)."""
         if not isinstance(core, EcuCore) or core.estimator.ticks != 0:
             raise ValueError("BatchEcu.from_core needs an EcuCore that has not stepped yet")
+        if not all(core.fitted):
+            raise ValueError("BatchEcu.from_core: the batch form runs four fitted corners "
+                             "(variant coding: every corner fitted)")
         ecu = cls(core.cal)
         m = core.dtc
         if m.config != ecu.core.dtc.config or core.plausibility.params != PlausibilityParams():

@@ -269,8 +269,10 @@ class EcuNode:
 
     # ---- output --------------------------------------------------------------------------
     def _send_damper_status(self) -> None:
+        fitted = getattr(self.core, "fitted", None)
         for corner, status in enumerate(self.last_output.corners):
-            self._send(io.encode_damper_status(corner, status, self.senders))
+            if fitted is None or fitted[corner]:  # a corner coded as not fitted has none
+                self._send(io.encode_damper_status(corner, status, self.senders))
 
     def _send_dtcs(self, before: tuple[int, ...] | None) -> None:
         """DTC_REPORT for every DTC (before None) or those whose status differs from before."""

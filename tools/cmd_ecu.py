@@ -43,9 +43,37 @@ def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument("--no-persist", action="store_true",
                         help="start with a fresh DTC memory and save nothing")
     parser.add_argument("--json", action="store_true", help="print the final summary as JSON")
+    add_corners_argument(parser)
     canbus.add_bus_arguments(parser)
     parser.set_defaults(run=run)
     return parser
+
+
+CORNER_NAMES = ("FL", "FR", "RL", "RR")
+CORNERS_HELP = ("variant coding: the corners fitted, e.g. FL for a quarter-car rig or model "
+                "(default all). A corner not fitted has no sensor or damper test; its axle "
+                "partner is judged alone, as a quarter car. Not for a car: its body balance "
+                "needs every strut force")
+
+
+def add_corners_argument(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--corners", default=None, metavar="LIST", help=CORNERS_HELP)
+
+
+def parse_corners(text: str | None) -> tuple[bool, bool, bool, bool]:
+    """`--corners` text (FL,FR,... or all, any case) -> fitted flags FL FR RL RR."""
+    if text is None or text.strip().lower() == "all":
+        return (True, True, True, True)
+    names = [t.strip().upper() for t in text.split(",") if t.strip()]
+    bad = [n for n in names if n not in CORNER_NAMES]
+    if bad or not names:
+        raise CliError(f"--corners {text!r}: expected a comma list of "
+                       f"{', '.join(CORNER_NAMES)} or 'all'"
+                       + (f" (unknown: {', '.join(bad)})" if bad else ""))
+    if len(set(names)) != len(names):
+        raise CliError(f"--corners {text!r}: a corner is named twice")
+    fl, fr, rl, rr = (n in names for n in CORNER_NAMES)
+    return (fl, fr, rl, rr)
 
 
 def default_dtc_store() -> Path:
@@ -83,7 +111,8 @@ def build_core(args: argparse.Namespace, snapshot: tuple[int, ...] | None) -> An
         calibration = load_calibration(args.calibration)
     except (ValueError, KeyError, OSError) as err:
         raise CliError(f"calibration {args.calibration or 'default'}: {err}") from None
-    return EcuCore(calibration, dtc_snapshot=snapshot)
+    return EcuCore(calibration, dtc_snapshot=snapshot,
+                   fitted=parse_corners(getattr(args, "corners", None)))
 
 
 def run(args: argparse.Namespace) -> int:

@@ -98,5 +98,8 @@ def run(args: argparse.Namespace) -> int:
           f"({', '.join(data.corners)}) -> {len(samples.time_s)} ticks at 200 Hz, {count} frames "
           f"written to {args.output}; clipped samples: {clipped or 'none'}"
           + (f"; ignored columns: {', '.join(data.ignored_columns)}"
-             if data.ignored_columns else ""))
+             if data.ignored_columns else "")
+          + (f"; fewer than four corners: if they come from a quarter-car rig or model, "
+             f"replay with --corners {','.join(c.upper() for c in data.corners)}"
+             if len(data.corners) < 4 else ""))
     return 0

@@ -19,7 +19,8 @@ from typing import Any
 
 from dbc import bus as canbus
 from tools.cli import CliError
-from tools.replay.engine import ENGINES, ReplayResult, replay_file
+from tools.cmd_ecu import CORNER_NAMES, add_corners_argument, parse_corners
+from tools.replay.engine import ENGINES, ReplayResult, build_core, replay_file
 from tools.replay.fast import Irregular
 from tools.replay.logread import LogReadError, ReadStats
 from tools.signals import stop_on_signals
@@ -42,6 +43,7 @@ def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
                         help="batch: the numba batch ECU (regular logs only); streaming: every "
                              "frame through the live node and core; auto (default): batch "
                              "where the log allows it (docs/replay.md)")
+    add_corners_argument(parser)
     parser.add_argument("--check-recorded", action="store_true",
                         help="compare the ECU frames recorded in the log with the replay's "
                              "(exit 1 if any differs)")
@@ -82,13 +84,18 @@ def _check_plot_format(path: Path) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    parse_corners(args.corners)  # an impossible coding is named before anything is read
     _check_file(args.file)
     if args.plot is not None:
         _check_plot_format(args.plot)  # before a long replay, not after it
     if args.realtime:
+        if args.corners is not None:
+            raise CliError("--corners codes the replaying ECU; --realtime only sends the log "
+                           "(give --corners to the live `shockbench ecu`)")
         return _run_realtime(args)
+    core = build_core(args.calibration, args.corners)
     try:
-        result = replay_file(args.file, calibration=args.calibration,
+        result = replay_file(args.file, core=core,
                              keep_outputs=args.check_recorded, keep_recorded=args.check_recorded,
                              engine=args.engine)
     except Irregular as err:
@@ -102,6 +109,8 @@ def run(args: argparse.Namespace) -> int:
         raise _no_frames(result.stats)
     status = 0
     doc = result.as_json()
+    silent = [c for c in CORNER_NAMES if c not in result.corners]
+    doc["corners_without_samples"] = silent
     if args.check_recorded:
         mismatch = compare_recorded(result)
         doc["recorded_check"] = mismatch
@@ -116,7 +125,15 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(doc, indent=2))
     else:
-        print(summary_text(result, doc))
+        text = summary_text(result, doc)
+        if silent and result.corners and args.corners is None:
+            have = ",".join(c for c in CORNER_NAMES if c in result.corners)
+            text += (f"\n  no samples of {', '.join(silent)}: frame-lost DTCs, and a corner "
+                     f"whose axle partner is silent is not judged. If the log comes from a rig "
+                     f"or a model without those corners (a quarter car), replay with --corners "
+                     f"{have}; on a car they are lost sensors, and coding them away would judge "
+                     f"their partners without their strut forces")
+        print(text)
     return status
 
 

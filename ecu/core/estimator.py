@@ -118,8 +118,12 @@ def _bush(st: list[int], j: int, x: int, q30: tuple[int, int, int], sat: SatCoun
 class DamperEstimator:
     """The estimator of all four corners. ``step`` once per 200 Hz tick (ints in)."""
 
-    def __init__(self, cal: Calibration) -> None:
+    def __init__(self, cal: Calibration,
+                 fitted: tuple[bool, bool, bool, bool] = (True, True, True, True)) -> None:
         self.cal = cal
+        # variant coding: a corner not fitted comes in at rest (EcuCore), and its partner's
+        # ride load needs no ride value of it
+        self.fitted = fitted
         self.sat = [SatCounter() for _ in range(N_CORNERS)]
         coeffs = BiquadCoeffsQ31((cal.lp_stage_q31,), cal.lp_post_shift)
         # X chain per corner: HP1, HP1, I, I, LP; X history.
@@ -463,15 +467,20 @@ class DamperEstimator:
         """The corner load the ride height gives through the nominal static curve (spring,
         plus the soft bumpstop stage beyond rh_contact_raw), or 0 when it is not usable (too
         few values, travel at or beyond rh_max_raw, below ms_min_kg, or implausible against
-        the other corner of the axle)."""
+        the other corner of the axle, where that one is fitted)."""
         cal = self.cal
         p = c ^ 1  # the axle partner
-        if self.rh_n_u16[c] < cal.rh_min_samples or self.rh_n_u16[p] < cal.rh_min_samples:
+        partner = self.fitted[p]
+        if self.rh_n_u16[c] < cal.rh_min_samples or (
+                partner and self.rh_n_u16[p] < cal.rh_min_samples):
             return 0
         x = self._rh_mean_raw(c)
-        dx = x - self._rh_mean_raw(p)
-        if x >= cal.rh_max_raw[c] or dx > cal.rh_lr_max_raw or -dx > cal.rh_lr_max_raw:
+        if x >= cal.rh_max_raw[c]:
             return 0
+        if partner:
+            dx = x - self._rh_mean_raw(p)
+            if dx > cal.rh_lr_max_raw or -dx > cal.rh_lr_max_raw:
+                return 0
         m = cal.ms_design_kg[c] + ((x * cal.rh_kg_per_raw_q16[c] + (1 << 15)) >> 16)
         d = x - cal.rh_contact_raw[c]
         if d > 0:

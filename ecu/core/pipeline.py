@@ -4,6 +4,10 @@ Per tick: plausibility monitors -> DTC manager (sensor and load DTCs), the dampe
 estimator, and once per estimator window (1 s) each corner's damper verdict
 (PREFAILED when confidently worn, PREPASSED when confidently OK, else NOT_COMPLETE, which
 freezes the Dem debounce counter). A corner whose sensors are failing shows SENSOR_FAULT.
+
+Variant coding (`fitted`): a corner coded as not fitted (a quarter-car test rig, a log of
+one corner or one axle) has no sensor, load or damper test; the estimator sees it at rest
+(+1 g, no motion), so its axle partner is judged alone, as a quarter car.
 """
 
 from __future__ import annotations
@@ -25,6 +29,9 @@ _NC = int(Report.NOT_COMPLETE)
 _PP = int(Report.PREPASSED)
 _PF = int(Report.PREFAILED)
 _NO_DAMPER = (_NC, _NC, _NC, _NC)
+ALL_FITTED = (True, True, True, True)
+_AT_REST_Q4_11 = 2048  # +1 g: what the estimator sees of a corner that is not fitted
+_NO_SENSOR_TEST = (_NC,) * len(SENSOR_KINDS)
 
 
 class CoreInput(NamedTuple):
@@ -57,11 +64,18 @@ class CoreOutput(NamedTuple):
 class EcuCore:
     """Pure, deterministic step function around the estimator and the event memory."""
 
-    def __init__(self, calibration: Calibration, dtc_snapshot: tuple[int, ...] | None = None):
+    def __init__(self, calibration: Calibration, dtc_snapshot: tuple[int, ...] | None = None,
+                 fitted: tuple[bool, bool, bool, bool] = ALL_FITTED):
         if not isinstance(calibration, Calibration):
             raise ValueError("EcuCore needs an ecu.core.calibration.Calibration")
+        if len(fitted) != 4 or not any(fitted) or not all(f in (True, False) for f in fitted):
+            raise ValueError(f"fitted must be 4 bools (FL FR RL RR), at least one True; "
+                             f"got {fitted!r}")
         self.cal = calibration
-        self.estimator = DamperEstimator(calibration)
+        self.fitted: tuple[bool, bool, bool, bool] = (
+            bool(fitted[0]), bool(fitted[1]), bool(fitted[2]), bool(fitted[3]))
+        self._all_fitted = all(self.fitted)
+        self.estimator = DamperEstimator(calibration, self.fitted)
         self.plausibility = PlausibilityBank()
         self.dtc = DtcManager(snapshot=dtc_snapshot)
         self._last_body = [2048, 2048, 2048, 2048]
@@ -78,6 +92,12 @@ class EcuCore:
         ok = inp.sample_ok
         body = list(inp.body_q4_11)
         wheel = list(inp.wheel_q4_11)
+        ride_fresh = inp.ride_fresh
+        if not self._all_fitted:
+            fit = self.fitted
+            ok = (ok[0] and fit[0], ok[1] and fit[1], ok[2] and fit[2], ok[3] and fit[3])
+            ride_fresh = (ride_fresh[0] and fit[0], ride_fresh[1] and fit[1],
+                          ride_fresh[2] and fit[2], ride_fresh[3] and fit[3])
         for c in range(4):
             if ok[c]:
                 self._last_body[c] = body[c]
@@ -86,14 +106,26 @@ class EcuCore:
                 body[c] = self._last_body[c]
                 wheel[c] = self._last_wheel[c]
         sensors = self.plausibility.step(inp.body_q4_11, inp.wheel_q4_11, ok)
+        est_ok = ok
+        if not self._all_fitted:
+            fit = self.fitted
+            sensors = tuple(res if fit[c] else _NO_SENSOR_TEST for c, res in enumerate(sensors))
+            for c in range(4):
+                if not fit[c]:
+                    body[c] = _AT_REST_Q4_11  # at rest: no motion, no gate on its axle
+                    wheel[c] = _AT_REST_Q4_11
+            est_ok = (ok[0] or not fit[0], ok[1] or not fit[1], ok[2] or not fit[2],
+                      ok[3] or not fit[3])
         est = self.estimator
-        est.step(tuple(body), tuple(wheel), ok, inp.ride_height_s12, inp.ride_fresh)
+        est.step(tuple(body), tuple(wheel), est_ok, inp.ride_height_s12, ride_fresh)
         window_end = est.ticks % self._period == 0
         damper = list(_NO_DAMPER)
         load = [_NC, _NC, _NC, _NC]
         if window_end:
             for c in range(4):
                 s = est.state[c]
+                if not self.fitted[c]:
+                    continue
                 if s == WORN:
                     damper[c] = _PF
                 elif s == OK:

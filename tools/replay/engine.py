@@ -87,6 +87,7 @@ class _CoreTap:
         self.speed_sum_q9_7 = 0  # sum over ticks of the known speed, km/h * 128
         self.seen = [False] * len(CORNERS)  # corner delivered at least one valid sample
         self._all_seen = False
+        self.fitted = getattr(core, "fitted", None)  # the variant coding, for EcuNode
 
     def step(self, inp: Any) -> Any:
         if inp.speed_q9_7 > 0:
@@ -312,11 +313,12 @@ class Replayer:
         return r
 
 
-def build_core(calibration: Path | None = None) -> Any:
-    """The EcuCore the live `shockbench ecu` runs, with a fresh DTC memory."""
+def build_core(calibration: Path | None = None, corners: str | None = None) -> Any:
+    """The EcuCore the live `shockbench ecu` runs, with a fresh DTC memory; `corners`: the
+    `--corners` variant coding (default all four fitted)."""
     from tools.cmd_ecu import build_core as ecu_build_core
 
-    return ecu_build_core(argparse.Namespace(calibration=calibration), None)
+    return ecu_build_core(argparse.Namespace(calibration=calibration, corners=corners), None)
 
 
 ENGINES = ("auto", "batch", "streaming")
