@@ -83,6 +83,11 @@ def test_a_corner_not_fitted_sends_no_status_and_the_batch_form_refuses_the_codi
     status_ids = {db.get_message_by_name(f"DAMPER_STATUS_{c}").frame_id
                   for c in ("FL", "FR", "RL", "RR")}
     assert names & status_ids == {db.get_message_by_name("DAMPER_STATUS_FL").frame_id}
+    four = tmp_path / "four.log"  # a four-corner log coded FL: the others report nothing
+    assert main(["simulate", "--model", "quarter", "--road", "C", "--speed-kph", "80",
+                 "--duration-s", "20", "--sensor", "mems", "--log", str(four)]) == 0
+    coded = _replay(four, capsys, "--corners", "FL")
+    assert list(coded["corners"]) == ["FL"] and coded["corners_without_samples"] == []
     with pytest.raises(ValueError, match="four fitted corners"):
         BatchEcu.from_core(EcuCore(CAL, fitted=(True, False, False, False)))
     assert main(["replay", str(log), "--corners", "FL", "--engine", "batch"]) == 2

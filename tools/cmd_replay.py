@@ -109,8 +109,7 @@ def run(args: argparse.Namespace) -> int:
         raise _no_frames(result.stats)
     status = 0
     doc = result.as_json()
-    silent = [c for c in CORNER_NAMES if c not in result.corners]
-    doc["corners_without_samples"] = silent
+    silent = result.corners_without_samples
     if args.check_recorded:
         mismatch = compare_recorded(result)
         doc["recorded_check"] = mismatch

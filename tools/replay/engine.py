@@ -149,6 +149,7 @@ class ReplayResult:
     timeline: dict[str, list[tuple[float, float | None]]] = field(default_factory=dict)
     engine: str = "streaming"  # "batch": tools.replay.fast; "streaming": EcuNode + EcuCore
     engine_reason: str | None = None  # why auto mode ran the streaming engine
+    corners_without_samples: list[str] = field(default_factory=list)  # FL .. RR, none valid
 
     def as_json(self) -> dict[str, Any]:
         s = self.stats
@@ -174,6 +175,7 @@ class ReplayResult:
             "corners": {c: r.as_dict() for c, r in self.corners.items()},
             "dtcs": [self.dtcs[i] for i in sorted(self.dtcs)],
             "amber_lamp": self.amber_lamp,
+            "corners_without_samples": self.corners_without_samples,
         }
 
 
@@ -309,7 +311,11 @@ class Replayer:
         node_counts(r, self.fed)
         r.distance_km = self.tap.distance_km()
         r.log_duration_s = self.now - r.log_start if r.log_start is not None else 0.0
-        self.log.conclude(self.tap.seen)
+        r.corners_without_samples = [n for n, s in zip(CORNERS, self.tap.seen, strict=True)
+                                     if not s]
+        fitted = self.tap.fitted or (True,) * len(CORNERS)
+        # a corner coded as not fitted reports nothing, whatever frames the log holds
+        self.log.conclude([s and f for s, f in zip(self.tap.seen, fitted, strict=True)])
         return r
 
 
