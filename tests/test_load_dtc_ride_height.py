@@ -2,10 +2,10 @@
 
 Campaign run full-066: 530 kg fronts, 552 kg rears (inside the calibrated range), 109 N of
 strut friction on class A. The friction stiffens every spring term, so the load estimate
-reads light and each corner spends minutes in NO_VERDICT_LOAD. That is the estimate, not the
+reads light and FL and RR spend minutes in NO_VERDICT_LOAD. That is the estimate, not the
 car: with ride-height sensors the ECU sees the load inside the range and stores no LOAD DTC;
-with the accelerometers only it cannot tell, and stores one per corner (as before the ride
-load was asked). The streaming core and the batch form agree on both.
+with the accelerometers only it cannot tell the two apart, and stores one per corner. The
+streaming core and the batch form agree.
 """
 
 from __future__ import annotations
