@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from dbc import CORNERS
 from dbc import bus as canbus
 from ecu import io
 from ecu.node import EcuNode
@@ -49,7 +50,6 @@ def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
     return parser
 
 
-CORNER_NAMES = ("FL", "FR", "RL", "RR")
 CORNERS_HELP = ("variant coding: the corners fitted, e.g. FL for a quarter-car rig or model "
                 "(default all). A corner not fitted has no sensor or damper test; its axle "
                 "partner is judged alone, as a quarter car. Not for a car: its body balance "
@@ -65,14 +65,14 @@ def parse_corners(text: str | None) -> tuple[bool, bool, bool, bool]:
     if text is None or text.strip().lower() == "all":
         return (True, True, True, True)
     names = [t.strip().upper() for t in text.split(",") if t.strip()]
-    bad = [n for n in names if n not in CORNER_NAMES]
+    bad = [n for n in names if n not in CORNERS]
     if bad or not names:
         raise CliError(f"--corners {text!r}: expected a comma list of "
-                       f"{', '.join(CORNER_NAMES)} or 'all'"
+                       f"{', '.join(CORNERS)} or 'all'"
                        + (f" (unknown: {', '.join(bad)})" if bad else ""))
     if len(set(names)) != len(names):
         raise CliError(f"--corners {text!r}: a corner is named twice")
-    fl, fr, rl, rr = (n in names for n in CORNER_NAMES)
+    fl, fr, rl, rr = (n in names for n in CORNERS)
     return (fl, fr, rl, rr)
 
 

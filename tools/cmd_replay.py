@@ -17,9 +17,10 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from dbc import CORNERS
 from dbc import bus as canbus
 from tools.cli import CliError
-from tools.cmd_ecu import CORNER_NAMES, add_corners_argument, parse_corners
+from tools.cmd_ecu import add_corners_argument, parse_corners
 from tools.replay.engine import ENGINES, ReplayResult, build_core, replay_file
 from tools.replay.fast import Irregular
 from tools.replay.logread import LogReadError, ReadStats
@@ -126,7 +127,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         text = summary_text(result, doc)
         if silent and result.corners and args.corners is None:
-            have = ",".join(c for c in CORNER_NAMES if c in result.corners)
+            have = ",".join(c for c in CORNERS if c in result.corners)
             text += (f"\n  no samples of {', '.join(silent)}: frame-lost DTCs, and a corner "
                      f"whose axle partner is silent is not judged. If the log comes from a rig "
                      f"or a model without those corners (a quarter car), replay with --corners "

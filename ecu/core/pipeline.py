@@ -78,8 +78,9 @@ class EcuCore:
         self.estimator = DamperEstimator(calibration, self.fitted)
         self.plausibility = PlausibilityBank()
         self.dtc = DtcManager(snapshot=dtc_snapshot)
-        self._last_body = [2048, 2048, 2048, 2048]
-        self._last_wheel = [2048, 2048, 2048, 2048]
+        # held values; +1 g at rest until a sample arrives (forever for a corner not fitted)
+        self._last_body = [_AT_REST_Q4_11] * 4
+        self._last_wheel = [_AT_REST_Q4_11] * 4
         self._period = calibration.solve_period_ticks
 
     def start_operation_cycle(self) -> None:
@@ -110,10 +111,7 @@ class EcuCore:
         if not self._all_fitted:
             fit = self.fitted
             sensors = tuple(res if fit[c] else _NO_SENSOR_TEST for c, res in enumerate(sensors))
-            for c in range(4):
-                if not fit[c]:
-                    body[c] = _AT_REST_Q4_11  # at rest: no motion, no gate on its axle
-                    wheel[c] = _AT_REST_Q4_11
+            # a corner not fitted holds +1 g (never ok above): at rest, no gate on its axle
             est_ok = (ok[0] or not fit[0], ok[1] or not fit[1], ok[2] or not fit[2],
                       ok[3] or not fit[3])
         est = self.estimator

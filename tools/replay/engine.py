@@ -17,7 +17,7 @@ result, the core stepped by `ecu.batch.BatchEcu`) unless the log or the core nee
 from __future__ import annotations
 
 import argparse
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from os import PathLike
 from pathlib import Path
@@ -217,9 +217,14 @@ class OutputLog:
                 cr.confirmed_at_s = round(t_s, 6)
                 cr.distance_km = round(distance(), 6)
 
-    def conclude(self, seen: list[bool]) -> None:
-        """Per-corner results for the corners that delivered a valid sample (`seen`)."""
+    def conclude(self, seen: list[bool], fitted: Sequence[bool] | None = None) -> None:
+        """Per-corner results for the corners that delivered a valid sample (`seen`) and
+        are fitted (`fitted`, the core's variant coding; None: all); the corners without a
+        valid sample, whatever the coding."""
         r = self.result
+        r.corners_without_samples = [n for n, s in zip(CORNERS, seen, strict=True) if not s]
+        if fitted is not None:  # a corner not fitted reports nothing, whatever the log holds
+            seen = [s and f for s, f in zip(seen, fitted, strict=True)]
         corners: dict[str, CornerResult] = {}
         for c in (c for c, yes in enumerate(seen) if yes):
             name = CORNERS[c]
@@ -311,11 +316,7 @@ class Replayer:
         node_counts(r, self.fed)
         r.distance_km = self.tap.distance_km()
         r.log_duration_s = self.now - r.log_start if r.log_start is not None else 0.0
-        r.corners_without_samples = [n for n, s in zip(CORNERS, self.tap.seen, strict=True)
-                                     if not s]
-        fitted = self.tap.fitted or (True,) * len(CORNERS)
-        # a corner coded as not fitted reports nothing, whatever frames the log holds
-        self.log.conclude([s and f for s, f in zip(self.tap.seen, fitted, strict=True)])
+        self.log.conclude(self.tap.seen, self.tap.fitted)
         return r
 
 

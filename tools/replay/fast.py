@@ -579,6 +579,5 @@ def replay_batch(path: str | PathLike[str], core: Any, keep_outputs: bool = Fals
     r.distance_km = distance_km(speed_sum)
     ok = np.ones((g, N_CORNERS), dtype=np.bool_) if p.ok is None else p.ok
     seen = [bool(ok[:, c].any()) for c in range(N_CORNERS)]
-    r.corners_without_samples = [n for n, s in zip(CORNERS, seen, strict=True) if not s]
     log.conclude(seen)
     return r
