@@ -23,6 +23,7 @@ import ecu.core.linsolve as linsolve
 from ecu.calibration_io import load_calibration
 from ecu.core.estimator import DamperEstimator
 from ecu.core.pipeline import CoreInput, EcuCore
+from ecu.core.ride_monitor import RideMonitor
 from plant.scenario import Scenario
 from plant.sim import run
 from tools.evaluation.ecurun import ride_inputs
@@ -137,6 +138,46 @@ def _track_bits(est: DamperEstimator, peak: dict[str, int]) -> None:
             peak[name] = max(peak.get(name, 0), b)
 
 
+# The ride-height monitor's state per corner (declared words, bytes) and its shared state.
+MONITOR_WORDS: dict[str, int] = {"x_s32": 4, "r_s32": 4, "held_s16": 2, "age_u8": 1,
+                                 "n_u16": 2, "sxx_s64": 8, "srr_s64": 8, "sxr_s64": 8,
+                                 "passed": 1}
+MONITOR_SHARED_BYTES = 3  # ticks_u16, the saturation counter (u8)
+
+
+def monitor_cost(body: list[list[int]], wheel: list[list[int]], ride: list[tuple[int, ...]],
+                 fresh: list[tuple[bool, ...]], start: int, ticks: int) -> None:
+    """Operation counts per corner and sample of RideMonitor.step (every tick usable), its
+    state bytes, and whether every value fits its declared word."""
+    mon = RideMonitor()
+    ok = (True,) * 4
+    for k in range(start):
+        mon.step(body[k], wheel[k], ok, ride[k], fresh[k], ok)
+    per_tick = []
+    judged = []
+    peak_ok = True
+    for k in range(start, start + ticks):
+        OPS.clear()
+        rep = mon.step(tuple(CountingInt(x) for x in body[k]),
+                       tuple(CountingInt(x) for x in wheel[k]), ok,
+                       tuple(CountingInt(x) for x in ride[k]), fresh[k], ok)
+        per_tick.append(Counter(OPS))
+        judged.append(any(rep))
+        for name, word in MONITOR_WORDS.items():
+            vals = _flatten(getattr(mon, name))
+            bits = 8 * word - (0 if name.endswith(("_u8", "_u16")) or name == "passed" else 1)
+            peak_ok &= all(abs(int(v)).bit_length() <= bits for v in vals)
+    plain = [c for c, j in zip(per_tick, judged, strict=True) if not j]
+    print("ride-height monitor per corner and sample (sample path max; a window's end adds "
+          "its judgement):")
+    for kind in ("mul", "add", "shift", "compare", "div"):
+        mx = max(c[kind] for c in plain) / 4
+        print(f"  {kind:10s} {mx:6.1f}")
+    nbytes = sum(w * len(_flatten(getattr(mon, n))) for n, w in MONITOR_WORDS.items())
+    print(f"  state: {nbytes // 4} bytes per corner + {MONITOR_SHARED_BYTES} shared "
+          f"({'all values fit' if peak_ok else 'a value exceeds its word'})")
+
+
 def constant_bytes(cal: Any) -> int:
     n = 0
     for v in vars(cal).values():
@@ -201,6 +242,7 @@ def main(argv: list[str] | None = None) -> None:
     print(f"state: {sb} bytes for 4 corners = {sb / 4:.0f} bytes per corner "
           f"(declared words; {'all values fit' if not notes else '; '.join(notes)})")
     print(f"constants: {constant_bytes(cal)} bytes of calibration words (4 B each), shared")
+    monitor_cost(body, wheel, ride, fresh, start, min(n, start + 4000) - start)
 
     # --- streaming speed: the whole EcuCore (plausibility, estimator, DTC) and estimator
     inputs = [CoreInput(k, tuple(body[k]), tuple(wheel[k]), ok, 60 * 128, ride[k], fresh[k])

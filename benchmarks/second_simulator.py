@@ -213,6 +213,8 @@ def main() -> int:
     print(f"valid-estimate error p95 (every valid 1 s sample): "
           f"{'-' if p95 is None else f'{p95:.3f}'}; by class {s['valid_error_p95_by_class']}")
     print(f"state time share %: {s['state_share_pct']}")
+    print(f"sensor DTCs confirmed (accelerometers, ride heights; none is faulty): "
+          f"{sum(bool(r['sensor_dtc']) for r in s['rows'])} of {s['corners']} corners")
     print("load DTCs confirmed: " + "; ".join(
         f"{v['with_load_dtc']} of {v['corners']} corners {k}" for k, v in s["load_dtcs"].items()))
     for r in s["rows"]:

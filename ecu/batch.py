@@ -28,6 +28,7 @@ from ecu.core.dtc import DTC_TABLE, N_DTC, DtcManager
 from ecu.core.estimator import N_TRI, DamperEstimator
 from ecu.core.pipeline import EcuCore
 from ecu.core.plausibility import PlausibilityParams
+from ecu.core.ride_monitor import CHAIN_SHIFT, X_PER_RAW_Q8, X_SHIFT, RideMonitorParams
 
 S64_MAX = (1 << 63) - 1
 N_CORNERS = 4
@@ -639,9 +640,96 @@ def _solve_nb(ax, rr, ry, cnt2, cnt4, vms, sat, cs, cal_rem, flag):
     sat[:] = st
 
 
+@njit(cache=True, inline="always")
+def _hp_cascade_nb(st, i0, n, x, k, half, sat):
+    """RideMonitor's _hp_cascade on st[i0 .. i0 + n] (saturations counted in sat[1])."""
+    prev_in = st[i0]
+    st[i0] = x
+    for j in range(i0 + 1, i0 + n + 1):
+        y_old = st[j]
+        y = _sat32(y_old - ((y_old + half) >> k) + x - prev_in, sat, 1)
+        st[j] = y
+        prev_in = y_old
+        x = y
+    return x
+
+
+@njit(cache=True)
+def _ride_monitor_nb(k, xs, ok_in, ride_in, fresh_in, cnt4, vrel_min, rp, rm, rmp, rmg, rrep,
+                     rfr):
+    """RideMonitor.step and EcuCore._ride_plausibility for tick k (held samples in xs rows
+    0-1): reports into rrep, the estimator's fresh flags into rfr. rp: hp_shift lp_shift
+    window_log2 warmup fresh_max_age x_min rho_min power_lo power_hi x_shift chain_shift
+    g2_q16; rm per corner: X chain 0-6, R chain 7-13, held 14, age 15, n 16, sums 17-19;
+    rmp: passed; rmg: ticks, saturations."""
+    kk = rp[0]
+    half = 1 << (kk - 1)
+    m = rp[1]
+    mhalf = 1 << (m - 1)
+    if rmg[0] < rp[3]:
+        rmg[0] += 1
+    warm = rmg[0] >= rp[3]
+    for c in range(4):
+        st = rm[c]
+        rrep[c] = 0
+        if fresh_in[k, c]:
+            st[14] = ride_in[k, c]
+            st[15] = 0
+        elif st[15] < 255:
+            st[15] += 1
+        y2 = _hp_cascade_nb(st, 0, 2, (xs[1, c] - xs[0, c]) << rp[10], kk, half, rmg)
+        i1 = st[3] - ((st[3] + half) >> kk) + y2
+        i2 = st[4] - ((st[4] + half) >> kk) + i1
+        if not (-0x80000000 <= i1 <= 0x7FFFFFFF and -0x80000000 <= i2 <= 0x7FFFFFFF):
+            i1 = _sat32(i1, rmg, 1)
+            i2 = _sat32(i2, rmg, 1)
+        st[3] = i1
+        st[4] = i2
+        st[5] = st[5] + ((i2 - st[5] + mhalf) >> m)
+        st[6] = st[6] + ((st[5] - st[6] + mhalf) >> m)
+        x = st[6]
+        r = _hp_cascade_nb(st, 7, 4, st[14] << rp[10], kk, half, rmg)
+        st[12] = st[12] + ((r - st[12] + mhalf) >> m)
+        st[13] = st[13] + ((st[12] - st[13] + mhalf) >> m)
+        r = st[13] >> rp[10]
+        usable = cnt4[0, c] == 0 and cnt4[11, c] >= vrel_min
+        if warm and ok_in[k, c] and usable and st[15] <= rp[4]:
+            xsv = x >> (rp[9] + rp[10])
+            st[17] += xsv * xsv
+            st[18] += r * r
+            st[19] += xsv * r
+            st[16] += 1
+            if st[16] >= (1 << rp[2]):
+                sxx = st[17]
+                srr = st[18]
+                sxr = st[19]
+                st[16] = 0
+                st[17] = 0
+                st[18] = 0
+                st[19] = 0
+                if (sxx >> rp[2]) >= rp[5] * rp[5]:
+                    top = sxx if sxx > srr else srr
+                    while top >= (1 << 23):
+                        top >>= 1
+                        sxx >>= 1
+                        srr >>= 1
+                        sxr >>= 1
+                    pr = srr * rp[11]
+                    good = (sxr > 0 and (sxr * sxr) << 16 >= rp[6] * rp[6] * sxx * srr
+                            and pr << 8 >= rp[7] * (sxx << 16)
+                            and pr << 8 <= rp[8] * (sxx << 16))
+                    rmp[c] = 1 if good else 0
+                    rrep[c] = 1 if good else 2
+        if rrep[c] == 2:  # DamperEstimator.forget_ride
+            cnt4[16, c] = 0
+            cnt4[17, c] = 0
+            cnt4[18, c] = 0
+        rfr[c] = fresh_in[k, c] and rmp[c] == 1
+
+
 @njit(cache=True)
 def _kernel(k, phase, t_end, body_in, wheel_in, ok_in, ride_in, fresh_in,
-            ci, cal_rem, co, sc, ps, sens, xs, cs, flag,
+            ci, cal_rem, co, sc, ps, sens, xs, cs, flag, rp, rm, rmp, rmg, rrep, rfr,
             xc, lpx, xh, prv, vdc, vhp, vhat, vms, bpr, bpf, lpr, lpf, bush, bpy, lpy, rr, ry,
             cnt2, cnt4, sat, status, deb, failed, healing, aging, dcfg, chan, frm,
             o_state, o_health, o_conf, o_sat, o_vrel, o_dtc, o_amber):
@@ -758,6 +846,9 @@ def _kernel(k, phase, t_end, body_in, wheel_in, ok_in, ride_in, fresh_in,
                                 dev = -dev
                             lv = 2 if dev > level_tol else 1
                     sens[c, 4 + 3 * ch] = lv
+            # ---- EcuCore._ride_plausibility (before the estimator, on its previous state)
+            _ride_monitor_nb(k, xs, ok_in, ride_in, fresh_in, cnt4, vrel_min, rp, rm, rmp,
+                             rmg, rrep, rfr)
             # ---- DamperEstimator.step: per corner
             sc[0] += 1
             ticks = sc[0]
@@ -842,9 +933,9 @@ def _kernel(k, phase, t_end, body_in, wheel_in, ok_in, ride_in, fresh_in,
                 vhat[c] = v
                 ms = vms[c]
                 vms[c] = ms + ((v * v - ms) >> vrel_shift)
-                if fresh_in[k, c]:
+                if rfr[c]:
                     cnt4[18, c] = ride_in[k, c]
-                if fresh_in[k, c] and cnt4[11, c] >= vrel_min:
+                if rfr[c] and cnt4[11, c] >= vrel_min:
                     _ride_nb(cnt4, c, ride_in[k, c], cs[32], cal_rem, nj, jack_fade,
                              jack_fade_recip)
                 stat = 0
@@ -995,6 +1086,8 @@ def _kernel(k, phase, t_end, body_in, wheel_in, ok_in, ride_in, fresh_in,
                             or not _rh_at_nb(cnt4, c, cal_rem[14, c], rh_min_n, rh_shift)):
                         ld = 2
                 _report(36 + c, ld, ign, status, deb, failed, healing, aging, dcfg)
+            if rrep[c]:
+                _report(40 + c, rrep[c], ign, status, deb, failed, healing, aging, dcfg)
         if window_end:
             for c in range(4):
                 s = cnt4[13, c]
@@ -1159,6 +1252,22 @@ class BatchEcu:
         self.sat = np.array([s.count for s in est.sat], dtype=i64)
         self.chan = z((8, 5), i64)
         self.frm = z((4, 3), i64)
+        mon = core.ride_monitor
+        mp = mon.params
+        self.rp = np.array([mp.hp_shift, mp.lp_shift, mp.window_log2, mp.warmup_ticks,
+                            mp.fresh_max_age_ticks, mp.x_min_rms_raw, mp.rho_min_q8,
+                            mp.power_lo_q8, mp.power_hi_q8, X_SHIFT, CHAIN_SHIFT,
+                            (X_PER_RAW_Q8 * X_PER_RAW_Q8) >> (2 * X_SHIFT)], dtype=i64)
+        self.rm = z((4, 20), i64)
+        for c in range(N_CORNERS):
+            self.rm[c, 0:7] = mon.x_s32[c]
+            self.rm[c, 7:14] = mon.r_s32[c]
+            self.rm[c, 14:20] = (mon.held_s16[c], mon.age_u8[c], mon.n_u16[c], mon.sxx_s64[c],
+                                 mon.srr_s64[c], mon.sxr_s64[c])
+        self.rmp = np.array(mon.passed, dtype=i64)
+        self.rmg = np.array([mon.ticks_u16, mon.sat.count], dtype=i64)
+        self.rrep = z(4, i64)
+        self.rfr = z(4, np.bool_)
         self._dtc_from_manager(core.dtc)
 
     @classmethod
@@ -1172,9 +1281,10 @@ class BatchEcu:
                              "(variant coding: every corner fitted)")
         ecu = cls(core.cal)
         m = core.dtc
-        if m.config != ecu.core.dtc.config or core.plausibility.params != PlausibilityParams():
-            raise ValueError("BatchEcu.from_core: only the default DTC and plausibility "
-                             "configuration")
+        if (m.config != ecu.core.dtc.config or core.plausibility.params != PlausibilityParams()
+                or core.ride_monitor.params != RideMonitorParams()):
+            raise ValueError("BatchEcu.from_core: only the default DTC, plausibility and "
+                             "ride-monitor configuration")
         ecu._dtc_from_manager(m)
         return ecu
 
@@ -1287,6 +1397,7 @@ class BatchEcu:
             raise ValueError("batch ECU: ignition off is not supported")
         return _kernel(k, phase, stop, body, wheel, ok, ride, fresh, self.ci, self.rem,
                        self.co, self.sc, self.ps, self.sens, self.xs, self.cs, self.flag,
+                       self.rp, self.rm, self.rmp, self.rmg, self.rrep, self.rfr,
                        self.xc, self.lpx,
                        self.xh, self.prv, self.vdc, self.vhp, self.vhat, self.vms, self.bpr,
                        self.bpf, self.lpr, self.lpf, self.bush,

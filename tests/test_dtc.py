@@ -61,7 +61,8 @@ def test_dtc_codes_in_j2012_text() -> None:
     assert dtc_text(d.DTC_CODES[d.dtc_index(DtcKind.FRAME_LOST, 1)]) == "C1A11-87"
     assert dtc_text(d.DTC_CODES[d.dtc_index(DtcKind.BODY_STUCK, 2)]) == "C1A22-2A"
     assert dtc_text(d.DTC_CODES[d.dtc_index(DtcKind.LOAD, 0)]) == "C1A40-64"
-    assert len(set(d.DTC_CODES)) == d.N_DTC == 40
+    assert dtc_text(d.DTC_CODES[d.dtc_index(DtcKind.RIDE_HEIGHT, 3)]) == "C1A53-64"
+    assert len(set(d.DTC_CODES)) == d.N_DTC == 44
     assert all(t.startswith("C1") for t in texts)  # manufacturer-controlled chassis range
 
 

@@ -144,6 +144,33 @@ def test_batch_equals_streaming_with_ride_heights() -> None:
     assert (ref["state"][-1, 2] == WORN) and (plain["state"][-1, 2] != WORN)
 
 
+def test_batch_equals_streaming_with_faulty_ride_heights() -> None:
+    """The ride-height monitor's paths: FL stuck, FR inverted (each fails its windows, the
+    estimator forgets its ride mean, the DTC confirms), RL good until it sticks at 60 s
+    (passed, then failed), RR good but without fresh values for 20 s."""
+    from ecu.core.dtc import DtcKind, dtc_index
+    from tools.evaluation.ecurun import ride_inputs
+
+    r = run(Scenario(road_class="C", speed_kph=70.0, duration_s=100.0, seed=14, model="full",
+                     sensor="mems", health=(0.9, 0.9, 0.9, 0.75), friction_n=100.0,
+                     load_kg=(620.0, 620.0, 526.0, 526.0)))
+    body, wheel = _counts(r)
+    rides = ride_inputs(r, body.shape[0])
+    assert rides is not None
+    ride, fresh = rides[0].copy(), rides[1].copy()
+    ride[:, 0] = 0
+    ride[:, 1] = -ride[:, 1]
+    ride[60 * 200:, 2] = ride[60 * 200, 2]
+    fresh[30 * 200:50 * 200, 3] = False
+    ok = np.ones(body.shape, dtype=bool)
+    ref = _streaming(body, wheel, ok, (0,), ride, fresh)
+    batch = BatchEcu(CAL).run(body, wheel, None, (0,), ride_height_s12=ride, ride_fresh=fresh)
+    _assert_identical(batch, ref)
+    final = ref["dtc_status"][-1]
+    assert [bool(final[dtc_index(DtcKind.RIDE_HEIGHT, c)] & CDTC) for c in range(4)] == [
+        True, True, True, False]
+
+
 def test_many_runs_at_once_equal_one_at_a_time(
         drives: dict[str, tuple[np.ndarray, np.ndarray]]) -> None:
     body, wheel = drives["rough-D-fast"]

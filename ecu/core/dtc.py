@@ -61,6 +61,7 @@ class DtcKind(IntEnum):
     WHEEL_SATURATED = 7
     WHEEL_LEVEL = 8
     LOAD = 9
+    RIDE_HEIGHT = 10
 
 
 #: Sensor / load kinds, in the order of a corner's plausibility result tuple.
@@ -75,7 +76,7 @@ SENSOR_KINDS: tuple[DtcKind, ...] = (
     DtcKind.WHEEL_LEVEL,
 )
 
-# SAE J2012 two-byte code group (C1A0x .. C1A4x, manufacturer range C1xxx) and ISO 15031-6 /
+# SAE J2012 two-byte code group (C1A0x .. C1A5x, manufacturer range C1xxx) and ISO 15031-6 /
 # J2012-DA failure-type byte of each kind; see docs/dtc.md for the reasoning.
 _KIND_GROUP_FTB: dict[DtcKind, tuple[int, int]] = {
     DtcKind.DAMPER: (0x0, 0x92),  # performance or incorrect operation
@@ -88,6 +89,7 @@ _KIND_GROUP_FTB: dict[DtcKind, tuple[int, int]] = {
     DtcKind.WHEEL_SATURATED: (0x3, 0x22),
     DtcKind.WHEEL_LEVEL: (0x3, 0x28),
     DtcKind.LOAD: (0x4, 0x64),  # signal plausibility failure
+    DtcKind.RIDE_HEIGHT: (0x5, 0x64),  # signal plausibility failure (against the travel)
 }
 _C1A00 = 0x5A00  # 'C' = 01, '1' = 01, 'A' = 1010, '0', '0' (SAE J2012 bit layout)
 
@@ -201,6 +203,10 @@ def default_config() -> DtcConfig:
         # load is not a fault. Any bad window still inhibits the damper test at once.
         DebounceParams(1, 1, 30, -2, jump_down=True), CycleParams(1, 3, 40, warning_indicator=False)
     )
+    ride_height = KindParams(  # per ride-monitor window (~20 s); 2 bad windows in a row;
+        # stored, no lamp: the damper test goes on without the ride heights
+        DebounceParams(1, 1, 2, -2, jump_down=True), CycleParams(1, 3, 40, warning_indicator=False)
+    )
     damper = KindParams(  # per estimator window verdict: net 3 worn windows, no jumps
         DebounceParams(1, 1, 3, -3), CycleParams(1, 3, 40)
     )
@@ -215,6 +221,7 @@ def default_config() -> DtcConfig:
         DtcKind.WHEEL_SATURATED: saturated,
         DtcKind.WHEEL_LEVEL: level,
         DtcKind.LOAD: load,
+        DtcKind.RIDE_HEIGHT: ride_height,
     }
     return DtcConfig(kinds=tuple(by_kind[k] for k in DtcKind))
 
@@ -346,11 +353,15 @@ class DtcManager:
         damper: Sequence[int],
         sensors: Sequence[Sequence[int]],
         load: Sequence[int],
+        ride_height: Sequence[int] = (0, 0, 0, 0),
     ) -> None:
-        """One tick of results: ``damper[c]`` and ``load[c]`` per corner, ``sensors[c]`` a
-        tuple in ``SENSOR_KINDS`` order. Sensors and load are applied first, then each
-        damper result, which is frozen (NOT_COMPLETE) while ``damper_enabled`` is false."""
-        if len(damper) != N_CORNERS or len(sensors) != N_CORNERS or len(load) != N_CORNERS:
+        """One tick of results: ``damper[c]``, ``load[c]`` and ``ride_height[c]`` per
+        corner, ``sensors[c]`` a tuple in ``SENSOR_KINDS`` order. Sensors, load and ride
+        height are applied first, then each damper result, which is frozen (NOT_COMPLETE)
+        while ``damper_enabled`` is false. A failing ride-height test does not inhibit the
+        damper test: the estimator then goes on without that corner's ride heights."""
+        if (len(damper) != N_CORNERS or len(sensors) != N_CORNERS or len(load) != N_CORNERS
+                or len(ride_height) != N_CORNERS):
             raise ValueError("DtcManager.step needs one entry per corner (4)")
         for c in range(N_CORNERS):
             res = sensors[c]
@@ -360,6 +371,8 @@ class DtcManager:
                     self.report(int(kind) * N_CORNERS + c, r)
             if load[c]:
                 self.report(int(DtcKind.LOAD) * N_CORNERS + c, load[c])
+            if ride_height[c]:
+                self.report(int(DtcKind.RIDE_HEIGHT) * N_CORNERS + c, ride_height[c])
         for c in range(N_CORNERS):
             if damper[c] and self.damper_enabled(c):
                 self.report(c, damper[c])

@@ -417,6 +417,13 @@ class DamperEstimator:
         if n < 0xFFFF:
             self.rh_n_u16[c] = n + 1
 
+    def forget_ride(self, c: int) -> None:
+        """Drop what corner ``c`` averaged of its ride heights (its sensor failed a
+        plausibility window): no ride load and no hinge until new values come in."""
+        self.rh_acc_s32[c] = 0
+        self.rh_n_u16[c] = 0
+        self.rh_held_s16[c] = 0
+
     def _hinge_raw(self, c: int) -> int:
         """The held ride value's compression beyond the stop's first contact (raw, >= 0),
         for a corner whose settled ride mean lies within rh_hinge_near_raw of that contact

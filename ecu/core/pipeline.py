@@ -24,6 +24,7 @@ from ecu.core.estimator import (
     DamperEstimator,
 )
 from ecu.core.plausibility import PlausibilityBank
+from ecu.core.ride_monitor import RideMonitor
 
 _NC = int(Report.NOT_COMPLETE)
 _PP = int(Report.PREPASSED)
@@ -77,6 +78,7 @@ class EcuCore:
         self._all_fitted = all(self.fitted)
         self.estimator = DamperEstimator(calibration, self.fitted)
         self.plausibility = PlausibilityBank()
+        self.ride_monitor = RideMonitor()
         self.dtc = DtcManager(snapshot=dtc_snapshot)
         # held values; +1 g at rest until a sample arrives (forever for a corner not fitted)
         self._last_body = [_AT_REST_Q4_11] * 4
@@ -115,6 +117,8 @@ class EcuCore:
             est_ok = (ok[0] or not fit[0], ok[1] or not fit[1], ok[2] or not fit[2],
                       ok[3] or not fit[3])
         est = self.estimator
+        ride_reports, ride_fresh = self._ride_plausibility(body, wheel, ok, inp.ride_height_s12,
+                                                           ride_fresh)
         est.step(tuple(body), tuple(wheel), est_ok, inp.ride_height_s12, ride_fresh)
         window_end = est.ticks % self._period == 0
         damper = list(_NO_DAMPER)
@@ -130,7 +134,7 @@ class EcuCore:
                     damper[c] = _PP
                 if est.n_est[c]:
                     load[c] = _PF if est.load_implausible(c) else _PP
-        self.dtc.step(damper, sensors, load)
+        self.dtc.step(damper, sensors, load, ride_reports)
         corners = []
         for c in range(4):
             s = est.state[c]
@@ -140,6 +144,26 @@ class EcuCore:
                                         est.sat[c].count, est.vrel_rms_raw(c)))
         return CoreOutput(tuple(corners), DTC_CODES, self.dtc.status_bytes(),  # type: ignore[arg-type]
                           self.dtc.amber_lamp())
+
+    def _ride_plausibility(self, body: list[int], wheel: list[int], ok: tuple[bool, ...],
+                           ride_s12: tuple[int, ...], ride_fresh: tuple[bool, ...]
+                           ) -> tuple[tuple[int, int, int, int], tuple[bool, bool, bool, bool]]:
+        """The ride-height monitor's reports, and the ride values the estimator may use:
+        fresh only where the corner's latest monitor window passed. A failed window makes
+        the estimator forget the corner's ride heights."""
+        est = self.estimator
+        rh = est.rough_hold
+        vr = est.vrel_rms_q8v
+        vmin = self.cal.vrel_min_q8v
+        usable = (not rh[0] and vr[0] >= vmin, not rh[1] and vr[1] >= vmin,
+                  not rh[2] and vr[2] >= vmin, not rh[3] and vr[3] >= vmin)
+        reports = self.ride_monitor.step(body, wheel, ok, ride_s12, ride_fresh, usable)
+        for c in range(4):
+            if reports[c] == _PF:
+                est.forget_ride(c)
+        p = self.ride_monitor.passed
+        return reports, (ride_fresh[0] and p[0], ride_fresh[1] and p[1], ride_fresh[2] and p[2],
+                         ride_fresh[3] and p[3])
 
     def _sensor_failing(self, c: int) -> bool:
         for kind in SENSOR_KINDS:

@@ -103,11 +103,12 @@ def damper_dtc_indices() -> tuple[int, ...]:
 
 
 def sensor_dtc_indices() -> tuple[tuple[int, ...], ...]:
-    """Per corner, the indices in CoreOutput.dtc_codes of its sensor-plausibility DTCs."""
-    from ecu.core.dtc import DTC_CODES, SENSOR_KINDS, dtc_code
+    """Per corner, the indices in CoreOutput.dtc_codes of its sensor-plausibility DTCs (the
+    accelerometer kinds and the ride-height sensor's)."""
+    from ecu.core.dtc import DTC_CODES, SENSOR_KINDS, DtcKind, dtc_code
 
-    return tuple(tuple(DTC_CODES.index(dtc_code(k, c)) for k in SENSOR_KINDS)
-                 for c in range(N_CORNERS))
+    kinds = (*SENSOR_KINDS, DtcKind.RIDE_HEIGHT)
+    return tuple(tuple(DTC_CODES.index(dtc_code(k, c)) for k in kinds) for c in range(N_CORNERS))
 
 
 def load_dtc_indices() -> tuple[tuple[int, ...], ...]:
