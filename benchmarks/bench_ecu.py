@@ -95,10 +95,11 @@ STATE_WORDS: dict[str, int] = {
     "valid_ticks": 4,
     "rough_hold": 2, "stop_ticks": 2, "stop_frac_q15": 2, "health_q15": 2, "h_ema_q15": 2,
     "hw_ema_q15": 2, "spread_q15": 2, "n_est": 2, "ms_est_kg": 2, "ms_gate_kg": 2,
-    "rh_acc_s32": 4, "rh_n_u16": 2, "rh_held_s16": 2, "bp_h": 4,
+    "rh_acc_s32": 4, "rh_n_u16": 2, "rh_held_s16": 2, "bp_h": 4, "ride_trusted": 1,
     "conf_halfpct": 1, "vrel_rms_q8v": 4, "verdict": 1, "state": 1, "ticks": 4, "vshift": 1,
 }
-UNSIGNED = {"health_q15", "h_ema_q15", "hw_ema_q15", "rh_n_u16", "conf_halfpct", "verdict",
+UNSIGNED = {"ride_trusted",
+            "health_q15", "h_ema_q15", "hw_ema_q15", "rh_n_u16", "conf_halfpct", "verdict",
             "state", "ticks", "vshift", "n_acc",
             "holdoff", "valid_ticks", "rough_hold", "stop_ticks", "n_est", "ms_est_kg",
             "ms_gate_kg", "vrel_rms_q8v"}
@@ -141,7 +142,7 @@ def _track_bits(est: DamperEstimator, peak: dict[str, int]) -> None:
 # The ride-height monitor's state per corner (declared words, bytes) and its shared state.
 MONITOR_WORDS: dict[str, int] = {"x_s32": 4, "r_s32": 4, "held_s16": 2, "age_u8": 1,
                                  "n_u16": 2, "sxx_s64": 8, "srr_s64": 8, "sxr_s64": 8,
-                                 "passed": 1}
+                                 "verdict_u8": 1}
 MONITOR_SHARED_BYTES = 3  # ticks_u16, the saturation counter (u8)
 
 
@@ -165,7 +166,7 @@ def monitor_cost(body: list[list[int]], wheel: list[list[int]], ride: list[tuple
         judged.append(any(rep))
         for name, word in MONITOR_WORDS.items():
             vals = _flatten(getattr(mon, name))
-            bits = 8 * word - (0 if name.endswith(("_u8", "_u16")) or name == "passed" else 1)
+            bits = 8 * word - (0 if name.endswith(("_u8", "_u16")) else 1)
             peak_ok &= all(abs(int(v)).bit_length() <= bits for v in vals)
     plain = [c for c, j in zip(per_tick, judged, strict=True) if not j]
     print("ride-height monitor per corner and sample (sample path max; a window's end adds "

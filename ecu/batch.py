@@ -470,8 +470,8 @@ def _isqrt(x):
 
 @njit(cache=True, inline="always")
 def _rh_at_nb(c4, c, limit, n_min, shift):
-    """DamperEstimator._rh_settled_at on cnt4 rows 16 (rh_acc) and 17 (rh_n)."""
-    return c4[17, c] >= n_min and _rsr(c4[16, c], shift) >= limit
+    """DamperEstimator._rh_settled_at on cnt4 rows 16 (rh_acc), 17 (rh_n), 19 (trusted)."""
+    return c4[17, c] >= n_min and c4[19, c] != 0 and _rsr(c4[16, c], shift) >= limit
 
 
 @njit(cache=True)
@@ -513,7 +513,7 @@ def _ride_load_nb(c4, c, cs, cal_rem):
     rh_lr_max; cal_rem rows 5: ms_min, 7: ms_design, 11-14: kg per raw, stop kg per raw,
     contact, max)."""
     p = c ^ 1
-    if c4[17, c] < cs[31] or c4[17, p] < cs[31]:
+    if c4[17, c] < cs[31] or c4[19, c] == 0 or c4[17, p] < cs[31] or c4[19, p] == 0:
         return 0
     k = cs[32]
     x = _rsr(c4[16, c], k)
@@ -661,7 +661,7 @@ def _ride_monitor_nb(k, xs, ok_in, ride_in, fresh_in, cnt4, vrel_min, rp, rm, rm
     0-1): reports into rrep, the estimator's fresh flags into rfr. rp: hp_shift lp_shift
     window_log2 warmup fresh_max_age x_min rho_min power_lo power_hi x_shift chain_shift
     g2_q16; rm per corner: X chain 0-6, R chain 7-13, held 14, age 15, n 16, sums 17-19;
-    rmp: passed; rmg: ticks, saturations."""
+    rmp: the verdict (0 untested, 1 passed, 2 failed); rmg: ticks, saturations."""
     kk = rp[0]
     half = 1 << (kk - 1)
     m = rp[1]
@@ -718,13 +718,14 @@ def _ride_monitor_nb(k, xs, ok_in, ride_in, fresh_in, cnt4, vrel_min, rp, rm, rm
                     good = (sxr > 0 and (sxr * sxr) << 16 >= rp[6] * rp[6] * sxx * srr
                             and pr << 8 >= rp[7] * (sxx << 16)
                             and pr << 8 <= rp[8] * (sxx << 16))
-                    rmp[c] = 1 if good else 0
+                    rmp[c] = 1 if good else 2
                     rrep[c] = 1 if good else 2
         if rrep[c] == 2:  # DamperEstimator.forget_ride
             cnt4[16, c] = 0
             cnt4[17, c] = 0
             cnt4[18, c] = 0
-        rfr[c] = fresh_in[k, c] and rmp[c] == 1
+        cnt4[19, c] = 1 if rmp[c] == 1 else 0  # DamperEstimator.ride_trusted
+        rfr[c] = fresh_in[k, c] and rmp[c] != 2
 
 
 @njit(cache=True)
@@ -762,7 +763,7 @@ def _kernel(k, phase, t_end, body_in, wheel_in, ok_in, ride_in, fresh_in,
     phi = np.empty(10, np.int64)
     # cnt2 rows: n_acc, holdoff, valid_ticks; cnt4 rows: rough_hold, stop_ticks, stop_frac,
     # health, h_ema, hw_ema, spread, n_est, ms_est, ms_gate, conf, vrel_rms, verdict, state,
-    # last_body, last_wheel, rh_acc, rh_n, rh_held; sc: ticks, vshift
+    # last_body, last_wheel, rh_acc, rh_n, rh_held, ride_trusted; sc: ticks, vshift
     # xs: scratch per corner rows: body, wheel, gate, stop, xr, dr, fr, ar; row 8 per axle:
     # the band-passed bumpstop hinge. bpy / lpy rows 0-1: axle body accel, 2-3: axle hinge
     while k < t_end:
@@ -873,7 +874,7 @@ def _kernel(k, phase, t_end, body_in, wheel_in, ok_in, ride_in, fresh_in,
             for ax in range(2):
                 hin = 0
                 for c in range(2 * ax, 2 * ax + 2):
-                    if cnt4[17, c] >= rh_min_n:
+                    if cnt4[17, c] >= rh_min_n and cnt4[19, c] != 0:
                         contact = cal_rem[13, c]
                         if contact - _rsr(cnt4[16, c], rh_shift) < hinge_near:
                             d = cnt4[18, c] - contact
@@ -1125,7 +1126,8 @@ def _kernel(k, phase, t_end, body_in, wheel_in, ok_in, ride_in, fresh_in,
 _EST_SYNC4 = ((1, "stop_ticks"), (2, "stop_frac_q15"), (3, "health_q15"), (4, "h_ema_q15"),
               (5, "hw_ema_q15"), (6, "spread_q15"), (7, "n_est"), (8, "ms_est_kg"),
               (9, "ms_gate_kg"), (10, "conf_halfpct"), (11, "vrel_rms_q8v"),
-              (16, "rh_acc_s32"), (17, "rh_n_u16"), (18, "rh_held_s16"))
+              (16, "rh_acc_s32"), (17, "rh_n_u16"), (18, "rh_held_s16"),
+              (19, "ride_trusted"))
 
 
 class BatchEcu:
@@ -1242,7 +1244,7 @@ class BatchEcu:
         self.rr = z((2, N_TRI), i64)
         self.ry = z((2, N_REGRESSORS), i64)
         self.cnt2 = np.array([est.n_acc, est.holdoff, est.valid_ticks], dtype=i64)
-        self.cnt4 = z((19, 4), i64)
+        self.cnt4 = z((20, 4), i64)
         for row, name in _EST_SYNC4:
             self.cnt4[row] = getattr(est, name)
         self.cnt4[12] = est.verdict
@@ -1264,7 +1266,7 @@ class BatchEcu:
             self.rm[c, 7:14] = mon.r_s32[c]
             self.rm[c, 14:20] = (mon.held_s16[c], mon.age_u8[c], mon.n_u16[c], mon.sxx_s64[c],
                                  mon.srr_s64[c], mon.sxr_s64[c])
-        self.rmp = np.array(mon.passed, dtype=i64)
+        self.rmp = np.array(mon.verdict_u8, dtype=i64)
         self.rmg = np.array([mon.ticks_u16, mon.sat.count], dtype=i64)
         self.rrep = z(4, i64)
         self.rfr = z(4, np.bool_)

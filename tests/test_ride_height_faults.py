@@ -17,6 +17,7 @@ from ecu.calibration_io import load_calibration
 from ecu.core.dtc import CDTC, TF, DtcKind, dtc_index
 from ecu.core.estimator import WORN, DamperEstimator
 from ecu.core.pipeline import CoreInput, EcuCore
+from ecu.core.ride_monitor import PASSED
 from plant.scenario import Scenario
 from plant.sim import SimResult, run
 from tools.evaluation.ecurun import ride_inputs
@@ -114,5 +115,5 @@ def test_sound_ride_sensors_pass_and_are_used(drives: dict[str, SimResult]) -> N
                                   tuple(ride[k]), tuple(fresh[k])))  # type: ignore[arg-type]
     for c in range(4):
         assert out.dtc_status[dtc_index(DtcKind.RIDE_HEIGHT, c)] & (TF | CDTC) == 0
-        assert core.ride_monitor.passed[c]
+        assert core.ride_monitor.verdict_u8[c] == PASSED and core.estimator.ride_trusted[c]
         assert core.estimator.rh_n_u16[c] >= CAL.rh_min_samples  # its ride mean is in use

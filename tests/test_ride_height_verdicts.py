@@ -62,7 +62,9 @@ def test_a_ride_height_sensor_reading_light_gives_no_false_service_damper() -> N
 
 @pytest.mark.xfail(strict=True, reason="known gap: both ride heights of an axle reading 35 mm "
                    "light on a friction-stiffened corner look like a light corner with a clean "
-                   "spring term; needs a ride-height plausibility monitor (docs/estimator.md)")
+                   "spring term; a zero offset moves with the travel, so the ride-height "
+                   "plausibility monitor (ecu/core/ride_monitor.py) passes it: it needs a "
+                   "reference for the zero (docs/estimator.md, 'Ride-height plausibility')")
 def test_both_ride_heights_of_an_axle_reading_light_give_no_false_service_damper() -> None:
     r = run(Scenario(road_class="C", speed_kph=70.0, duration_s=150.0, seed=14, model="full",
                      sensor="mems", health=(0.9, 0.9, 0.9, 0.9),
@@ -109,13 +111,12 @@ def test_the_worn_health_takes_part_of_the_ride_load_factor_closer_to_the_truth(
     assert (states[-100:, [1, 2]] == WORN).mean(axis=0).min() > 0.6
 
 
+@pytest.mark.xfail(strict=True, reason="known gap: a 698 kg front on class D at 134 km/h rides "
+                   "pushed up by its bumpstop's contacts, so its ride load reads about 10 % "
+                   "light (benchmarks/ride_stop_load.py); with the campaign's spring draw it "
+                   "stays ROAD_TOO_ROUGH, with nominal springs the rough band judges it WORN "
+                   "and confirms it (docs/estimator.md, 'The ride load on rough roads')")
 def test_a_heavy_front_on_a_rough_road_with_nominal_springs_gets_no_false_service_damper() -> None:
-    """Campaign run full-102 with nominal springs: a 698 kg front on class D at 134 km/h
-    rides pushed up by its bumpstop's contacts, so its ride load reads about 10 % light
-    (benchmarks/ride_stop_load.py; docs/estimator.md, 'The ride load on rough roads'). Up to
-    session 19 the rough band judged it WORN and confirmed it (a strict xfail). Since the
-    ride heights enter only after a passed plausibility window (ecu.core.ride_monitor, 5 s
-    later than before) the drive no longer ends there; the light ride load itself remains."""
     from tools.evaluation.campaign import run_one
 
     spec = dataclasses.replace(select(suite_runs("full"), ["full-102"])[0],

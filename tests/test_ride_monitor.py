@@ -12,7 +12,7 @@ import pytest
 
 from dbc import STANDARD_GRAVITY_MPS2
 from ecu.core.dtc import Report
-from ecu.core.ride_monitor import X_PER_RAW_Q8, RideMonitor, RideMonitorParams
+from ecu.core.ride_monitor import UNTESTED, X_PER_RAW_Q8, RideMonitor, RideMonitorParams
 from plant.ride_height import RIDE_LSB_MM
 
 FS_HZ = 200
@@ -95,7 +95,7 @@ def test_a_corner_without_fresh_ride_values_gets_no_verdict() -> None:
         rep = mon.step((2048,) * 4, (2048 + a,) * 4, (True,) * 4, (0,) * 4, (False,) * 4,
                        (True,) * 4)
         assert rep == (Report.NOT_COMPLETE,) * 4
-    assert mon.passed == [False] * 4
+    assert mon.verdict_u8 == [UNTESTED] * 4
 
 
 @pytest.mark.parametrize("bad", [{"hp_shift": 3}, {"lp_shift": 0}, {"window_log2": 5},

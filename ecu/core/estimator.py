@@ -175,6 +175,9 @@ class DamperEstimator:
         self.rh_acc_s32 = [0] * N_CORNERS
         self.rh_n_u16 = [0] * N_CORNERS
         self.rh_held_s16 = [0] * N_CORNERS  # the last ride value (raw), for the hinge
+        # the ride values of a corner may be used (ride load, stop position, hinge); EcuCore
+        # sets it from the ride-height plausibility monitor every tick
+        self.ride_trusted = [True] * N_CORNERS
         self.conf_halfpct = [0] * N_CORNERS
         self.vrel_rms_q8v = [0] * N_CORNERS
         self.verdict = [LEARNING] * N_CORNERS
@@ -429,7 +432,7 @@ class DamperEstimator:
         for a corner whose settled ride mean lies within rh_hinge_near_raw of that contact
         or beyond it; else 0 (a corner far from its stop has no hinge term)."""
         cal = self.cal
-        if self.rh_n_u16[c] < cal.rh_min_samples:
+        if not self._rh_ready(c):
             return 0
         contact = cal.rh_contact_raw[c]
         if contact - self._rh_mean_raw(c) >= cal.rh_hinge_near_raw:
@@ -439,8 +442,11 @@ class DamperEstimator:
 
     def _rh_settled_at(self, c: int, limit_raw: int) -> bool:
         """The settled ride mean of corner ``c`` (rh_min_samples values) is >= limit_raw."""
-        return (self.rh_n_u16[c] >= self.cal.rh_min_samples
-                and self._rh_mean_raw(c) >= limit_raw)
+        return self._rh_ready(c) and self._rh_mean_raw(c) >= limit_raw
+
+    def _rh_ready(self, c: int) -> bool:
+        """Corner ``c``'s ride mean may be used: trusted, and rh_min_samples values in."""
+        return self.ride_trusted[c] and self.rh_n_u16[c] >= self.cal.rh_min_samples
 
     def _rh_past_load_range(self, c: int) -> bool:
         """The settled ride mean of corner ``c`` lies at or beyond rh_max_raw: in the stop's
@@ -478,8 +484,7 @@ class DamperEstimator:
         cal = self.cal
         p = c ^ 1  # the axle partner
         partner = self.fitted[p]
-        if self.rh_n_u16[c] < cal.rh_min_samples or (
-                partner and self.rh_n_u16[p] < cal.rh_min_samples):
+        if not self._rh_ready(c) or (partner and not self._rh_ready(p)):
             return 0
         x = self._rh_mean_raw(c)
         if x >= cal.rh_max_raw[c]:

@@ -1,7 +1,9 @@
 """EcuCore: the firmware's one entry point. Ticks in (ints), corner status and DTCs out.
 
-Per tick: plausibility monitors -> DTC manager (sensor and load DTCs), the damper
-estimator, and once per estimator window (1 s) each corner's damper verdict
+Per tick: plausibility monitors (accelerometers, and the ride-height monitor, which decides
+which ride values the estimator may average and use) -> the damper estimator -> DTC manager
+(sensor, load and ride-height DTCs), and once per estimator window (1 s) each corner's
+damper verdict
 (PREFAILED when confidently worn, PREPASSED when confidently OK, else NOT_COMPLETE, which
 freezes the Dem debounce counter). A corner whose sensors are failing shows SENSOR_FAULT.
 
@@ -24,7 +26,7 @@ from ecu.core.estimator import (
     DamperEstimator,
 )
 from ecu.core.plausibility import PlausibilityBank
-from ecu.core.ride_monitor import RideMonitor
+from ecu.core.ride_monitor import FAILED, PASSED, RideMonitor
 
 _NC = int(Report.NOT_COMPLETE)
 _PP = int(Report.PREPASSED)
@@ -79,6 +81,7 @@ class EcuCore:
         self.estimator = DamperEstimator(calibration, self.fitted)
         self.plausibility = PlausibilityBank()
         self.ride_monitor = RideMonitor()
+        self.estimator.ride_trusted = [False] * 4  # until the monitor passes a corner
         self.dtc = DtcManager(snapshot=dtc_snapshot)
         # held values; +1 g at rest until a sample arrives (forever for a corner not fitted)
         self._last_body = [_AT_REST_Q4_11] * 4
@@ -148,9 +151,9 @@ class EcuCore:
     def _ride_plausibility(self, body: list[int], wheel: list[int], ok: tuple[bool, ...],
                            ride_s12: tuple[int, ...], ride_fresh: tuple[bool, ...]
                            ) -> tuple[tuple[int, int, int, int], tuple[bool, bool, bool, bool]]:
-        """The ride-height monitor's reports, and the ride values the estimator may use:
-        fresh only where the corner's latest monitor window passed. A failed window makes
-        the estimator forget the corner's ride heights."""
+        """The ride-height monitor's reports, and the ride values the estimator may average:
+        fresh unless the corner's latest monitor window failed. The estimator uses them
+        (`ride_trusted`) only once a window passed; a failed window makes it forget them."""
         est = self.estimator
         rh = est.rough_hold
         vr = est.vrel_rms_q8v
@@ -158,12 +161,13 @@ class EcuCore:
         usable = (not rh[0] and vr[0] >= vmin, not rh[1] and vr[1] >= vmin,
                   not rh[2] and vr[2] >= vmin, not rh[3] and vr[3] >= vmin)
         reports = self.ride_monitor.step(body, wheel, ok, ride_s12, ride_fresh, usable)
+        v = self.ride_monitor.verdict_u8
         for c in range(4):
             if reports[c] == _PF:
                 est.forget_ride(c)
-        p = self.ride_monitor.passed
-        return reports, (ride_fresh[0] and p[0], ride_fresh[1] and p[1], ride_fresh[2] and p[2],
-                         ride_fresh[3] and p[3])
+            est.ride_trusted[c] = v[c] == PASSED
+        return reports, (ride_fresh[0] and v[0] != FAILED, ride_fresh[1] and v[1] != FAILED,
+                         ride_fresh[2] and v[2] != FAILED, ride_fresh[3] and v[3] != FAILED)
 
     def _sensor_failing(self, c: int) -> bool:
         for kind in SENSOR_KINDS:

@@ -26,10 +26,11 @@ clip within its rough hold) the monitor sums ``Xs^2``, ``R^2`` and ``Xs R`` (``X
 A constant offset of a sensor (its zero point) moves neither ``R`` nor the correlation, so
 this monitor cannot see it (docs/estimator.md, "Ride-height plausibility (session 20)").
 
-The pipeline feeds a corner's ride values to the estimator only while its latest window
-passed: from the first passing window on, and again after a failed one once a window
-passes. Integer-only: adds, shifts and three multiplies per corner and tick (the sums,
-int64); at a window's end a few more to judge it.
+`verdict_u8` holds each corner's latest judged window: UNTESTED, PASSED or FAILED. The
+pipeline lets the estimator average a corner's ride values unless its latest window
+failed, and lets it use them (ride load, stop position, hinge) only once one passed; a
+failed window makes it forget them. Integer-only: adds, shifts and three multiplies per
+corner and tick (the sums, int64); at a window's end a few more to judge it.
 """
 
 from __future__ import annotations
@@ -39,6 +40,8 @@ from dataclasses import dataclass
 
 from ecu.core.dtc import N_CORNERS, Report
 from ecu.core.fixmath import Q31_MAX, Q31_MIN, U16_MAX, SatCounter, sat_q31
+
+UNTESTED, PASSED, FAILED = 0, 1, 2  # verdict_u8: the latest judged window of a corner
 
 _NC = int(Report.NOT_COMPLETE)
 _PP = int(Report.PREPASSED)
@@ -120,7 +123,7 @@ class RideMonitor:
     """All corners; `step` once per tick, before the estimator."""
 
     __slots__ = ("params", "sat", "x_s32", "r_s32", "held_s16", "age_u8", "ticks_u16", "n_u16",
-                 "sxx_s64", "srr_s64", "sxr_s64", "passed")
+                 "sxx_s64", "srr_s64", "sxr_s64", "verdict_u8")
 
     def __init__(self, params: RideMonitorParams | None = None) -> None:
         self.params = params if params is not None else RideMonitorParams()
@@ -136,7 +139,7 @@ class RideMonitor:
         self.sxx_s64 = [0] * N_CORNERS
         self.srr_s64 = [0] * N_CORNERS
         self.sxr_s64 = [0] * N_CORNERS
-        self.passed = [False] * N_CORNERS  # the latest judged window passed
+        self.verdict_u8 = [UNTESTED] * N_CORNERS  # the latest judged window
 
     def step(self, body_q4_11: Sequence[int], wheel_q4_11: Sequence[int],
              ok: Sequence[bool], ride_s12: Sequence[int], ride_fresh: Sequence[bool],
@@ -203,5 +206,5 @@ class RideMonitor:
         good = (sxr > 0 and (sxr * sxr) << 16 >= p.rho_min_q8 * p.rho_min_q8 * sxx * srr
                 and pr << 8 >= p.power_lo_q8 * (sxx << 16)
                 and pr << 8 <= p.power_hi_q8 * (sxx << 16))
-        self.passed[c] = good
+        self.verdict_u8[c] = PASSED if good else FAILED
         return _PP if good else _PF
