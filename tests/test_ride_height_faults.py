@@ -117,3 +117,35 @@ def test_sound_ride_sensors_pass_and_are_used(drives: dict[str, SimResult]) -> N
         assert out.dtc_status[dtc_index(DtcKind.RIDE_HEIGHT, c)] & (TF | CDTC) == 0
         assert core.ride_monitor.verdict_u8[c] == PASSED and core.estimator.ride_trusted[c]
         assert core.estimator.rh_n_u16[c] >= CAL.rh_min_samples  # its ride mean is in use
+
+
+def test_a_corner_coded_alone_with_a_faulty_ride_sensor_gets_no_service_damper() -> None:
+    """A one-corner rig (quarter car FL, `EcuCore(fitted=FL only)`) has no left-right check
+    of its ride height. Its 640 kg corner's ride sensor reads inverted: the estimator fed it
+    directly goes WORN; through the ECU the ride DTC confirms and the corner is never WORN."""
+    r = run(Scenario(road_class="B", speed_kph=90.0, duration_s=150.0, seed=5, model="quarter",
+                     corners=("fl",), sensor="mems", health=(0.9,) * 4,
+                     load_kg=(640.0, 640.0, 540.0, 540.0), friction_n=50.0))
+    fitted = (True, False, False, False)
+    n = len(r.body_raw["fl"])
+    rides = ride_inputs(r, n)
+    assert rides is not None
+    ride, fresh = rides[0].copy(), rides[1]
+    ride[:, 0] = -ride[:, 0]
+    body = [(int(b), 2048, 2048, 2048) for b in r.body_raw["fl"]]
+    wheel = [(int(w), 2048, 2048, 2048) for w in r.wheel_raw["fl"]]
+    rl, fl = ride.tolist(), fresh.tolist()
+    core = EcuCore(CAL, fitted=fitted)
+    core.start_operation_cycle()
+    est = DamperEstimator(CAL, fitted)
+    ecu_worn = est_worn = 0
+    for k in range(n):
+        out = core.step(CoreInput(k, body[k], wheel[k], fitted, -1, tuple(rl[k]),  # type: ignore[arg-type]
+                                  tuple(fl[k])))  # type: ignore[arg-type]
+        est.step(body[k], wheel[k], (True,) * 4, tuple(rl[k]), tuple(fl[k]))
+        ecu_worn += out.corners[0].state == WORN
+        est_worn += est.state[0] == WORN
+    assert est_worn > 0, "without the monitor the inverted sensor gives a false WORN"
+    assert ecu_worn == 0
+    assert out.dtc_status[dtc_index(DtcKind.RIDE_HEIGHT, 0)] & CDTC
+    assert not out.dtc_status[dtc_index(DtcKind.DAMPER, 0)] & (TF | CDTC)
