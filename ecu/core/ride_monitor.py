@@ -16,7 +16,7 @@ scaled up by ``CHAIN_SHIFT``, so no stage's rounding leaves a dead-band offset.
 Over a window of ``2**window_log2`` usable ticks (the corner's sample valid, a ride value
 fresh within ``fresh_max_age_ticks``, the estimator's gate open: the suspension moves, no
 clip within its rough hold) the monitor sums ``Xs^2``, ``R^2`` and ``Xs R`` (``Xs`` is
-``X`` in ride-raw units times ``2**X_SHIFT / x_per_raw``, about 0.82) and judges:
+about 0.82 times the travel in ride-raw counts: ``x_per_raw / 2**X_SHIFT``) and judges:
 
 - NOT_COMPLETE where the travel hardly moves (``Xs`` rms below ``x_min_rms_raw``);
 - PREPASSED where ``Xs`` and ``R`` correlate by at least ``rho_min_q8 / 256`` and the
