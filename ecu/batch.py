@@ -28,7 +28,7 @@ from ecu.core.dtc import DTC_TABLE, N_DTC, DtcManager
 from ecu.core.estimator import N_TRI, DamperEstimator
 from ecu.core.pipeline import EcuCore
 from ecu.core.plausibility import PlausibilityParams
-from ecu.core.ride_monitor import CHAIN_SHIFT, X_PER_RAW_Q8, X_SHIFT, RideMonitorParams
+from ecu.core.ride_monitor import CHAIN_SHIFT, G2_Q16, X_SHIFT, RideMonitorParams
 
 S64_MAX = (1 << 63) - 1
 N_CORNERS = 4
@@ -1259,7 +1259,7 @@ class BatchEcu:
         self.rp = np.array([mp.hp_shift, mp.lp_shift, mp.window_log2, mp.warmup_ticks,
                             mp.fresh_max_age_ticks, mp.x_min_rms_raw, mp.rho_min_q8,
                             mp.power_lo_q8, mp.power_hi_q8, X_SHIFT, CHAIN_SHIFT,
-                            (X_PER_RAW_Q8 * X_PER_RAW_Q8) >> (2 * X_SHIFT)], dtype=i64)
+                            G2_Q16], dtype=i64)
         self.rm = z((4, 20), i64)
         for c in range(N_CORNERS):
             self.rm[c, 0:7] = mon.x_s32[c]

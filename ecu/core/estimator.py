@@ -25,6 +25,7 @@ from ecu.core.fixmath import (
     Q31_MIN,
     SatCounter,
     div_sat,
+    hp1_cascade,
     isqrt_u64,
     rshift_round,
     sat_q31,
@@ -79,28 +80,6 @@ def _lower_to_load(h_q15: int, load_kg: int, ms_kg: int) -> int:
     if not 0 < load_kg < ms_kg:
         return h_q15
     return (h_q15 * div_sat(load_kg, ms_kg, 15, 32) + (1 << 14)) >> 15
-
-
-def _hp4(st: list[int], x: int, k: int, half: int, sat: SatCounter) -> int:
-    """Four cascaded HP1 stages ``y = y - (y >> k) + x - x_prev`` (rounded shift), int32.
-
-    ``st`` = [x_prev, y0, y1, y2, y3]: a stage's previous input is the previous stage's
-    previous (stored) output, so five words hold the cascade. Scaling: unit gain above the
-    corner, <= 2 per stage on steps; stores saturate to int32 (counted).
-    """
-    xp = st[0]
-    st[0] = x
-    i = 1
-    while i < 5:
-        y_old = st[i]
-        y = y_old - ((y_old + half) >> k) + x - xp
-        if y > Q31_MAX or y < Q31_MIN:
-            y = sat_q31(y, sat)
-        st[i] = y
-        xp = y_old
-        x = y
-        i += 1
-    return x
 
 
 def _bush(st: list[int], j: int, x: int, q30: tuple[int, int, int], sat: SatCounter) -> int:
@@ -219,7 +198,8 @@ class DamperEstimator:
             cl, cr = AXLES[ax][0], AXLES[ax][1]
             hin = self._hinge_raw(cl) + self._hinge_raw(cr)
             hinge[ax] = self.lp_h[ax].process_q31(
-                _hp4(self.bp_h[ax], hin * cal.rh_hinge_q8x_per_raw, k, half, self.sat[cl]))
+                hp1_cascade(self.bp_h[ax], 4, hin * cal.rh_hinge_q8x_per_raw, k, half,
+                            self.sat[cl]))
         gate = [False, False, False, False]
         stop = [False, False, False, False]
         xr = [0] * N_CORNERS
@@ -321,13 +301,13 @@ class DamperEstimator:
             rv = vals[j] + ((av - rem_v[j]) * slopes[j] >> 16)
             if v < 0:
                 rv = -rv
-            rbp = self.lp_r[c].process_q31(_hp4(self.bp_r[c], rv, k, half, sat))
+            rbp = self.lp_r[c].process_q31(hp1_cascade(self.bp_r[c], 4, rv, k, half, sat))
             fv = (v * cal.fric_gain_q16) >> 16
             if fv > 16384:
                 fv = 16384
             elif fv < -16384:
                 fv = -16384
-            fbp = self.lp_f[c].process_q31(_hp4(self.bp_f[c], fv, k, half, sat))
+            fbp = self.lp_f[c].process_q31(hp1_cascade(self.bp_f[c], 4, fv, k, half, sat))
             d = vr[c] + rbp
             if d > Q31_MAX or d < Q31_MIN:
                 d = sat_q31(d, sat)
@@ -343,7 +323,8 @@ class DamperEstimator:
         for ax in range(2):
             cl, cr, ol, orr = AXLES[ax]
             yb = ((body_q4_11[cl] + body_q4_11[cr]) << ins) >> 1
-            yv = self.lp_y[ax].process_q31(_hp4(self.bp_y[ax], yb, k, half, self.sat[cl]))
+            yv = self.lp_y[ax].process_q31(hp1_cascade(self.bp_y[ax], 4, yb, k, half,
+                                                        self.sat[cl]))
             if gate[cl] or gate[cr]:
                 self.holdoff[ax] = max(self.holdoff[ax], cal.holdoff_ticks)
             elif stop[cl] or stop[cr]:

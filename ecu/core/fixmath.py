@@ -158,6 +158,30 @@ def wrap_u8(x: int) -> int:
     return x & U8_MAX
 
 
+def hp1_cascade(st: list[int], n: int, x: int, k: int, half: int,
+                counter: SatCounter | None = None) -> int:
+    """``n`` cascaded first-order high-passes ``y = y - (y >> k) + x - x_prev`` (rounded
+    shift, ``half = 2**(k-1)``), int32.
+
+    ``st`` = [x_prev, y0 .. y(n-1)]: a stage's previous input is the previous stage's
+    previous (stored) output, so n + 1 words hold the cascade. Scaling: unit gain above the
+    corner, <= 2 per stage on steps; stores saturate to int32 (counted).
+    """
+    xp = st[0]
+    st[0] = x
+    i = 1
+    while i <= n:
+        y_old = st[i]
+        y = y_old - ((y_old + half) >> k) + x - xp
+        if y > Q31_MAX or y < Q31_MIN:
+            y = sat_q31(y, counter)
+        st[i] = y
+        xp = y_old
+        x = y
+        i += 1
+    return x
+
+
 def rshift_round(x: int, n: int) -> int:
     """Arithmetic right shift by ``n`` with round half up: ``(x + 2**(n-1)) >> n``.
 

@@ -39,7 +39,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from ecu.core.dtc import N_CORNERS, Report
-from ecu.core.fixmath import Q31_MAX, Q31_MIN, U16_MAX, SatCounter, sat_q31
+from ecu.core.fixmath import Q31_MAX, Q31_MIN, U16_MAX, SatCounter, hp1_cascade, sat_q31
 
 UNTESTED, PASSED, FAILED = 0, 1, 2  # verdict_u8: the latest judged window of a corner
 
@@ -56,6 +56,8 @@ CHAIN_SHIFT = 8
 """Both chains run on their input ``<< CHAIN_SHIFT``, so the rounding dead band of each
 stage (up to half its pole's ``2**shift``) is a small fraction of a count, not a bias that
 the integrators would pile up."""
+G2_Q16 = (X_PER_RAW_Q8 * X_PER_RAW_Q8) >> (2 * X_SHIFT)
+"""``(x_per_raw / 2**X_SHIFT)^2``, Q16: the ride power that matches the travel's."""
 _SUM_BITS = 23  # the three sums are shifted below 2**23 before they are multiplied
 
 
@@ -100,23 +102,6 @@ def _lp(st: list[int], i: int, x: int, m: int, mhalf: int) -> int:
     y = st[i] + ((x - st[i] + mhalf) >> m)
     st[i] = y
     return y
-
-
-def _hp_cascade(st: list[int], n: int, x: int, k: int, half: int, sat: SatCounter) -> int:
-    """`n` first-order high-passes y = p y[-1] + x - x[-1], p = 1 - 2**-k, each saturated
-    to s32, in n + 1 words: st[0] the first stage's previous input, st[1..n] the outputs
-    (a stage's previous input is the stage before's previous output)."""
-    prev_in = st[0]
-    st[0] = x
-    for j in range(1, n + 1):
-        y_old = st[j]
-        y = y_old - ((y_old + half) >> k) + x - prev_in
-        if not Q31_MIN <= y <= Q31_MAX:
-            y = sat_q31(y, sat)
-        st[j] = y
-        prev_in = y_old
-        x = y
-    return x
 
 
 class RideMonitor:
@@ -164,7 +149,7 @@ class RideMonitor:
             elif self.age_u8[c] < 255:
                 self.age_u8[c] += 1
             st = self.x_s32[c]
-            y2 = _hp_cascade(st, 2, (wheel_q4_11[c] - body_q4_11[c]) << CHAIN_SHIFT, k, half,
+            y2 = hp1_cascade(st, 2, (wheel_q4_11[c] - body_q4_11[c]) << CHAIN_SHIFT, k, half,
                              self.sat)
             i1 = st[3] - ((st[3] + half) >> k) + y2
             i2 = st[4] - ((st[4] + half) >> k) + i1
@@ -174,7 +159,7 @@ class RideMonitor:
             st[4] = i2
             x = _lp(st, 6, _lp(st, 5, i2, m, mhalf), m, mhalf)
             rs = self.r_s32[c]
-            r = _hp_cascade(rs, 4, self.held_s16[c] << CHAIN_SHIFT, k, half, self.sat)
+            r = hp1_cascade(rs, 4, self.held_s16[c] << CHAIN_SHIFT, k, half, self.sat)
             r = _lp(rs, 6, _lp(rs, 5, r, m, mhalf), m, mhalf) >> CHAIN_SHIFT
             if not (warm and ok[c] and usable[c] and self.age_u8[c] <= p.fresh_max_age_ticks):
                 continue
@@ -201,8 +186,7 @@ class RideMonitor:
             srr >>= 1
             sxr >>= 1  # arithmetic: rounds towards -inf, |sxr| <= sqrt(sxx srr) still
         # power: srr (x_per_raw / 2**X_SHIFT)^2 within [lo, hi] / 256 of sxx
-        g2_q16 = (X_PER_RAW_Q8 * X_PER_RAW_Q8) >> (2 * X_SHIFT)  # (x_per_raw / 512)^2, Q16
-        pr = srr * g2_q16  # < 2**23 * 2**16
+        pr = srr * G2_Q16  # < 2**23 * 2**16
         good = (sxr > 0 and (sxr * sxr) << 16 >= p.rho_min_q8 * p.rho_min_q8 * sxx * srr
                 and pr << 8 >= p.power_lo_q8 * (sxx << 16)
                 and pr << 8 <= p.power_hi_q8 * (sxx << 16))
