@@ -21,8 +21,10 @@ import numpy as np
 import ecu.core.fixmath as fixmath
 import ecu.core.linsolve as linsolve
 from ecu.calibration_io import load_calibration
+from ecu.core.debug import width_of
 from ecu.core.estimator import DamperEstimator
 from ecu.core.pipeline import CoreInput, EcuCore
+from ecu.core.plausibility import PlausibilityBank
 from ecu.core.ride_monitor import RideMonitor
 from plant.scenario import Scenario
 from plant.sim import run
@@ -91,14 +93,15 @@ def _count_dividers() -> None:
 STATE_WORDS: dict[str, int] = {
     "xc": 4, "xh": 4, "prev_body_q4_11": 2, "prev_wheel_q4_11": 2,
     "vdc": 8, "vhp_prev": 4, "vhat_q8v": 4, "vms": 8, "bp_r": 4,
-    "bp_f": 4, "bush_s32": 4, "bp_y": 4, "rr": 8, "ry": 8, "n_acc": 2, "holdoff": 2,
+    "bp_f": 4, "bush_s32": 4, "bp_y": 4, "rr_s32": 4, "ry_s32": 4, "rs_u8": 1,
+    "ys_u8": 1, "n_acc": 2, "holdoff": 2,
     "valid_ticks": 4,
     "rough_hold": 2, "stop_ticks": 2, "stop_frac_q15": 2, "health_q15": 2, "h_ema_q15": 2,
     "hw_ema_q15": 2, "spread_q15": 2, "n_est": 2, "ms_est_kg": 2, "ms_gate_kg": 2,
     "rh_acc_s32": 4, "rh_n_u16": 2, "rh_held_s16": 2, "bp_h": 4, "ride_trusted": 1,
     "conf_halfpct": 1, "vrel_rms_q8v": 4, "verdict": 1, "state": 1, "ticks": 4, "vshift": 1,
 }
-UNSIGNED = {"ride_trusted",
+UNSIGNED = {"ride_trusted", "rs_u8", "ys_u8",
             "health_q15", "h_ema_q15", "hw_ema_q15", "rh_n_u16", "conf_halfpct", "verdict",
             "state", "ticks", "vshift", "n_acc",
             "holdoff", "valid_ticks", "rough_hold", "stop_ticks", "n_est", "ms_est_kg",
@@ -179,6 +182,28 @@ def monitor_cost(body: list[list[int]], wheel: list[list[int]], ride: list[tuple
           f"({'all values fit' if peak_ok else 'a value exceeds its word'})")
 
 
+def declared_bytes(obj: Any) -> int:
+    """Bytes of the int attributes of `obj` whose names declare their word (`_s16`, `_u32`,
+    ...; ecu.core.debug.width_of), nested core objects included (not their parameters)."""
+    n = 0
+    names = [sl for k in type(obj).__mro__ for sl in getattr(k, "__slots__", ())]
+    for name in names + list(getattr(obj, "__dict__", {})):
+        v = getattr(obj, name)
+        if isinstance(v, int) and not isinstance(v, bool):
+            w = width_of(name)
+            n += (w[0] + 7) // 8 if w else 0
+        elif (type(v).__module__.startswith("ecu.core.")
+              and not hasattr(type(v), "__dataclass_params__")):  # parameters are constants
+            n += declared_bytes(v)
+    return n
+
+
+def plausibility_bytes() -> int:
+    """State bytes of the accelerometer plausibility monitors of one corner."""
+    mon = PlausibilityBank()
+    return declared_bytes(mon.corners[0])
+
+
 def constant_bytes(cal: Any) -> int:
     n = 0
     for v in vars(cal).values():
@@ -244,6 +269,12 @@ def main(argv: list[str] | None = None) -> None:
           f"(declared words; {'all values fit' if not notes else '; '.join(notes)})")
     print(f"constants: {constant_bytes(cal)} bytes of calibration words (4 B each), shared")
     monitor_cost(body, wheel, ride, fresh, start, min(n, start + 4000) - start)
+    mon_b = sum(w * len(_flatten(getattr(RideMonitor(), nm))) for nm, w in MONITOR_WORDS.items())
+    pl_b = plausibility_bytes()
+    print(f"accelerometer plausibility monitors: {pl_b} bytes per corner (declared words)")
+    print(f"per corner in all: estimator {sb / 4:.0f} + ride-height monitor {mon_b // 4} + "
+          f"plausibility {pl_b} = {sb / 4 + mon_b // 4 + pl_b:.0f} bytes (target <= 512; "
+          f"shared words and the DTC memory not included)")
 
     # --- streaming speed: the whole EcuCore (plausibility, estimator, DTC) and estimator
     inputs = [CoreInput(k, tuple(body[k]), tuple(wheel[k]), ok, 60 * 128, ride[k], fresh[k])

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from ecu.core.calibration import N_REGRESSORS, Calibration
+from ecu.core.calibration import N_REGRESSORS, NE_DIAG_BITS, NE_SHIFT_MIN, Calibration
 from ecu.core.dtc import DTC_TABLE, N_DTC, DtcManager
 from ecu.core.estimator import N_TRI, DamperEstimator
 from ecu.core.pipeline import EcuCore
@@ -539,7 +539,52 @@ def _ride_load_trusted_nb(c4, c, m, cs, cal_rem):
 
 
 @njit(cache=True)
-def _solve_nb(ax, rr, ry, cnt2, cnt4, vms, sat, cs, cal_rem, flag):
+def _shift_round_nb(x, n):
+    """estimator._shift_round."""
+    if n > 0:
+        return (x + (1 << (n - 1))) >> n
+    return x << (-n) if n < 0 else x
+
+
+@njit(cache=True)
+def _renorm_nb(rr, ry, rsh):
+    """DamperEstimator._renormalise on one axle's words (rsh: 10 regressor shifts, y)."""
+    d = np.zeros(10, np.int64)
+    t = 0
+    for i in range(10):
+        b = _bitlen(rr[t])
+        if b > NE_DIAG_BITS:
+            d[i] = (b - NE_DIAG_BITS + 1) >> 1
+        elif b <= NE_DIAG_BITS - 2:
+            d[i] = -((NE_DIAG_BITS - b) >> 1)
+            if rsh[i] + d[i] < NE_SHIFT_MIN:
+                d[i] = NE_SHIFT_MIN - rsh[i]
+        t += 10 - i
+    m = 0
+    for i in range(10):
+        v = ry[i]
+        b = _bitlen(-v if v < 0 else v) - d[i]
+        m = b if b > m else m
+    ys = rsh[10]
+    dy = 0
+    if m > NE_DIAG_BITS:
+        dy = m - NE_DIAG_BITS
+    elif m < NE_DIAG_BITS - 2:
+        dy = m - NE_DIAG_BITS + 1
+        if ys + dy < NE_SHIFT_MIN:
+            dy = NE_SHIFT_MIN - ys
+    t = 0
+    for i in range(10):
+        for j in range(i, 10):
+            rr[t] = _shift_round_nb(rr[t], d[i] + d[j])
+            t += 1
+        ry[i] = _shift_round_nb(ry[i], d[i] + dy)
+        rsh[i] += d[i]
+    rsh[10] = ys + dy
+
+
+@njit(cache=True)
+def _solve_nb(ax, rr, ry, rsh, cnt2, cnt4, vms, sat, cs, cal_rem, flag):
     """DamperEstimator._solve on copies; stores them only when no fallback was flagged.
     cs: forget_shift ridge period period_recip_q23 conf_data_q30 conf_spread_q30
     h_ema_shift conf_ticks_full, then per corner health_gain ms_gain ms_floor ms_worn_ref,
@@ -555,6 +600,7 @@ def _solve_nb(ax, rr, ry, cnt2, cnt4, vms, sat, cs, cal_rem, flag):
     flag[0] = 0
     rrf = rr[ax].copy()
     ryf = ry[ax].copy()
+    rshf = rsh[ax].copy()
     c4 = cnt4.copy()
     st = sat.copy()
     for t in range(rrf.shape[0]):
@@ -563,6 +609,7 @@ def _solve_nb(ax, rr, ry, cnt2, cnt4, vms, sat, cs, cal_rem, flag):
     for i in range(ryf.shape[0]):
         v = ryf[i]
         ryf[i] = v - _rsr(v, kf)
+    _renorm_nb(rrf, ryf, rshf)
     n_new = cnt2[0, ax]
     for c in (cl, cr):
         f_q15 = (c4[1, c] * cs[3]) >> 8
@@ -582,6 +629,9 @@ def _solve_nb(ax, rr, ry, cnt2, cnt4, vms, sat, cs, cal_rem, flag):
         e_r = _solve_normal(rrf, ryf, ridge, st, cl, flag, th, e)
         if flag[0]:
             return
+        for i in range(10):
+            e[i] += rshf[i]
+        e_r += rshf[10]
         for side in range(2):
             c = cl + side
             ix = side
@@ -635,6 +685,7 @@ def _solve_nb(ax, rr, ry, cnt2, cnt4, vms, sat, cs, cal_rem, flag):
             c4[10, c] = (data_q15 * sp_q15 * 200) >> 30
     rr[ax, :] = rrf
     ry[ax, :] = ryf
+    rsh[ax, :] = rshf
     cnt2[0, ax] = 0
     cnt4[:, :] = c4
     sat[:] = st
@@ -732,7 +783,7 @@ def _ride_monitor_nb(k, xs, ok_in, ride_in, fresh_in, cnt4, vrel_min, rp, rm, rm
 def _kernel(k, phase, t_end, body_in, wheel_in, ok_in, ride_in, fresh_in,
             ci, cal_rem, co, sc, ps, sens, xs, cs, flag, rp, rm, rmp, rmg, rrep, rfr,
             xc, lpx, xh, prv, vdc, vhp, vhat, vms, bpr, bpf, lpr, lpf, bush, bpy, lpy, rr, ry,
-            cnt2, cnt4, sat, status, deb, failed, healing, aging, dcfg, chan, frm,
+            rsh, cnt2, cnt4, sat, status, deb, failed, healing, aging, dcfg, chan, frm,
             o_state, o_health, o_conf, o_sat, o_vrel, o_dtc, o_amber):
     """Step ticks k..t_end-1, starting inside tick k at `phase` (0 = start, 1 = after axle 0,
     2 = after axle 1). Returns (tick, axle) when an axle solve needs the streaming Python
@@ -1016,11 +1067,15 @@ def _kernel(k, phase, t_end, body_in, wheel_in, ok_in, ride_in, fresh_in,
                     if sat[cl] < 255:
                         sat[cl] += 1
                 t = 0
+                ys = rsh[ax, 10]
                 for i in range(10):
                     p = phi[i]
-                    ry[ax, i] += p * yv
+                    si = rsh[ax, i]
+                    sh = si + ys
+                    ry[ax, i] += (p * yv + (1 << (sh - 1))) >> sh
                     for jj in range(i, 10):
-                        rr[ax, t] += p * phi[jj]
+                        sh = si + rsh[ax, jj]
+                        rr[ax, t] += (p * phi[jj] + (1 << (sh - 1))) >> sh
                         t += 1
                 cnt2[0, ax] += 1
                 if cnt2[2, ax] < 0x7FFFFFFF:
@@ -1028,7 +1083,7 @@ def _kernel(k, phase, t_end, body_in, wheel_in, ok_in, ride_in, fresh_in,
             if ticks % period == ax * (period >> 1):
                 if ci[29]:  # python_solve: every window end through the streaming code
                     return k, ax
-                _solve_nb(ax, rr, ry, cnt2, cnt4, vms, sat, cs, cal_rem, flag)
+                _solve_nb(ax, rr, ry, rsh, cnt2, cnt4, vms, sat, cs, cal_rem, flag)
                 if flag[0]:  # leaves int64 somewhere: the caller runs the Python solve
                     return k, ax
         # ---- DamperEstimator._update_states
@@ -1243,6 +1298,7 @@ class BatchEcu:
         self.lpy = z((4, 4), i64)
         self.rr = z((2, N_TRI), i64)
         self.ry = z((2, N_REGRESSORS), i64)
+        self.rsh = np.full((2, N_REGRESSORS + 1), NE_SHIFT_MIN, dtype=i64)  # s_i, then s_y
         self.cnt2 = np.array([est.n_acc, est.holdoff, est.valid_ticks], dtype=i64)
         self.cnt4 = z((20, 4), i64)
         for row, name in _EST_SYNC4:
@@ -1322,8 +1378,10 @@ class BatchEcu:
     def _solve(self, ax: int) -> None:
         """`DamperEstimator._solve` (the streaming code) on this state."""
         est: DamperEstimator = self.core.estimator
-        est.rr[ax] = [int(v) for v in self.rr[ax]]
-        est.ry[ax] = [int(v) for v in self.ry[ax]]
+        est.rr_s32[ax] = [int(v) for v in self.rr[ax]]
+        est.ry_s32[ax] = [int(v) for v in self.ry[ax]]
+        est.rs_u8[ax] = [int(v) for v in self.rsh[ax, :N_REGRESSORS]]
+        est.ys_u8[ax] = int(self.rsh[ax, N_REGRESSORS])
         est.n_acc = [int(v) for v in self.cnt2[0]]
         est.valid_ticks = [int(v) for v in self.cnt2[2]]
         est.vms = [int(v) for v in self.vms]
@@ -1332,8 +1390,10 @@ class BatchEcu:
         for c in range(N_CORNERS):
             est.sat[c].count_u16 = int(self.sat[c])
         est._solve(ax)
-        self.rr[ax] = est.rr[ax]
-        self.ry[ax] = est.ry[ax]
+        self.rr[ax] = est.rr_s32[ax]
+        self.ry[ax] = est.ry_s32[ax]
+        self.rsh[ax, :N_REGRESSORS] = est.rs_u8[ax]
+        self.rsh[ax, N_REGRESSORS] = est.ys_u8[ax]
         self.cnt2[0] = est.n_acc
         for row, name in _EST_SYNC4:
             self.cnt4[row] = getattr(est, name)
@@ -1403,7 +1463,8 @@ class BatchEcu:
                        self.xc, self.lpx,
                        self.xh, self.prv, self.vdc, self.vhp, self.vhat, self.vms, self.bpr,
                        self.bpf, self.lpr, self.lpf, self.bush,
-                       self.bpy, self.lpy, self.rr, self.ry, self.cnt2, self.cnt4, self.sat,
+                       self.bpy, self.lpy, self.rr, self.ry, self.rsh, self.cnt2, self.cnt4,
+                       self.sat,
                        self.status, self.deb, self.failed, self.healing, self.aging,
                        self.dcfg, self.chan, self.frm, o.state, o.health_q15,
                        o.confidence_halfpct, o.saturation_count, o.vrel_rms_q6_mmps,

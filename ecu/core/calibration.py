@@ -14,6 +14,11 @@ from dataclasses import dataclass, fields
 N_CORNERS = 4
 N_REGRESSORS = 10  # per axle: X_L X_R D_L D_R F_L F_R A_L A_R, other axle, bumpstop
 REM_POINTS = 8  # breakpoints of the damper remainder table per direction (incl. 0)
+# Scaled normal equations (int32 words): entry (i, j) holds sum(phi_i phi_j) * 2**-(s_i + s_j)
+# with a per-regressor shift s_i >= NE_SHIFT_MIN, renormalised once per solve so that every
+# diagonal word stays below 2**NE_DIAG_BITS (docs/estimator.md, "Normal equations in 32 bits").
+NE_SHIFT_MIN = 10
+NE_DIAG_BITS = 26
 
 
 @dataclass(frozen=True)
@@ -227,6 +232,11 @@ class Calibration:
             raise ValueError("calibration rh_lr_max_raw must be 1..4095 raw counts")
         if self.solve_period_ticks < 2 or self.solve_period_ticks % 2:
             raise ValueError("calibration solve_period_ticks must be even and >= 2")
+        if (self.solve_period_ticks * self.reg_limit * self.reg_limit
+                >> (2 * NE_SHIFT_MIN)) >= 1 << 30:
+            raise ValueError("calibration: solve_period_ticks x reg_limit**2 x "
+                             f"2**-{2 * NE_SHIFT_MIN} must stay below 2**30, or one period of "
+                             "full-scale regressors can overflow the int32 normal equations")
         for name in ("ms_floor_kg", "ms_worn_ref_kg", "ms_min_kg", "ms_max_kg",
                      "ms_stiff_min_kg", "ms_worn_ref_stiff_kg"):
             if any(not 1 <= m <= 0x7FFF for m in getattr(self, name)):

@@ -18,7 +18,7 @@ See docs/estimator.md for the derivation, formats and cost.
 from __future__ import annotations
 
 from ecu.core.biquad import BiquadCascadeDf1Q31, BiquadCoeffsQ31
-from ecu.core.calibration import N_REGRESSORS, Calibration
+from ecu.core.calibration import N_REGRESSORS, NE_DIAG_BITS, NE_SHIFT_MIN, Calibration
 from ecu.core.fixmath import (
     Q15_MAX,
     Q31_MAX,
@@ -31,7 +31,7 @@ from ecu.core.fixmath import (
     sat_q31,
     sat_s64,
 )
-from ecu.core.linsolve import ratio_q16, solve_normal_q30
+from ecu.core.linsolve import bitlen_u64, ratio_q16, solve_normal_q30
 
 # Corner states (DBC DAMPER_STATUS STATE value table).
 INIT = 0
@@ -46,8 +46,6 @@ NO_VERDICT_LOAD = 7
 N_CORNERS = 4
 AXLES = ((0, 1, 2, 3), (2, 3, 0, 1))  # own L, own R, other L, other R
 N_TRI = N_REGRESSORS * (N_REGRESSORS + 1) // 2
-_S64_HI = (1 << 63) - 1
-_S64_LO = -(1 << 63)
 
 
 def _raise_to_load(h_q15: int, load_kg: int, ms_kg: int) -> int:
@@ -94,6 +92,14 @@ def _bush(st: list[int], j: int, x: int, q30: tuple[int, int, int], sat: SatCoun
     return y
 
 
+def _shift_round(x: int, n: int) -> int:
+    """x * 2**-n: right shift with round half up for n > 0, exact left shift for n < 0
+    (the caller bounds the result)."""
+    if n > 0:
+        return rshift_round(x, n)
+    return x << -n if n < 0 else x
+
+
 class DamperEstimator:
     """The estimator of all four corners. ``step`` once per 200 Hz tick (ints in)."""
 
@@ -131,9 +137,13 @@ class DamperEstimator:
         # Top-mount bush in series with the damper: the damper and friction regressors pass
         # the nominal bush lead-lag (first order, Q30); per corner x[n-1], y[n-1] of each.
         self.bush_s32 = [[0, 0, 0, 0] for _ in range(N_CORNERS)]  # damper x1 y1, friction x1 y1
-        # Normal equations per axle.
-        self.rr = [[0] * N_TRI for _ in range(2)]
-        self.ry = [[0] * N_REGRESSORS for _ in range(2)]
+        # Normal equations per axle, scaled to int32 words: rr_s32 (upper triangle, row by
+        # row) holds sum(phi_i phi_j) * 2**-(s_i + s_j), ry_s32 sum(phi_i y) * 2**-(s_i + s_y),
+        # with the regressor shifts s_i in rs_u8 and s_y in ys_u8 (see _renormalise).
+        self.rr_s32 = [[0] * N_TRI for _ in range(2)]
+        self.ry_s32 = [[0] * N_REGRESSORS for _ in range(2)]
+        self.rs_u8 = [[NE_SHIFT_MIN] * N_REGRESSORS for _ in range(2)]
+        self.ys_u8 = [NE_SHIFT_MIN, NE_SHIFT_MIN]
         self.n_acc = [0, 0]  # accumulated samples since the last solve
         self.holdoff = [cal.warmup_ticks, cal.warmup_ticks]
         self.ticks = 0
@@ -346,21 +356,34 @@ class DamperEstimator:
                 if yv > lim or yv < -lim:
                     yv = lim if yv > 0 else -lim
                     self.sat[cl].hit()
-                rr = self.rr[ax]
-                ry = self.ry[ax]
-                t = 0
-                for i in range(N_REGRESSORS):
-                    p = phi[i]
-                    ry[i] += p * yv
-                    for j in range(i, N_REGRESSORS):
-                        rr[t] += p * phi[j]
-                        t += 1
+                self._accumulate(ax, phi, yv)
                 self.n_acc[ax] += 1
                 if self.valid_ticks[ax] < 0x7FFFFFFF:
                     self.valid_ticks[ax] += 1
             if self.ticks % cal.solve_period_ticks == ax * (cal.solve_period_ticks >> 1):
                 self._solve(ax)
         self._update_states()
+
+    def _accumulate(self, ax: int, phi: list[int], yv: int) -> None:
+        """Add one sample (regressors and body acceleration, each within +-reg_limit) to
+        the axle's scaled normal equations: each product (< 2**43, int64) is rounded to its
+        word's scale 2**(s_i + s_j). One solve period adds less than 2**30 to any word
+        (Calibration checks period x reg_limit**2 x 2**-(2 NE_SHIFT_MIN) < 2**30) and
+        `_renormalise` leaves every word below 2**27, so no int32 word can overflow."""
+        rr = self.rr_s32[ax]
+        ry = self.ry_s32[ax]
+        rs = self.rs_u8[ax]
+        ys = self.ys_u8[ax]
+        t = 0
+        for i in range(N_REGRESSORS):
+            p = phi[i]
+            si = rs[i]
+            sh = si + ys
+            ry[i] += (p * yv + (1 << (sh - 1))) >> sh
+            for j in range(i, N_REGRESSORS):
+                sh = si + rs[j]
+                rr[t] += (p * phi[j] + (1 << (sh - 1))) >> sh
+                t += 1
 
     def _ride(self, c: int, r_s12: int) -> None:
         """Ride-height EMA, 2**-rh_ema_shift per value after a fast start (1/2, 1/4, ...
@@ -483,24 +506,82 @@ class DamperEstimator:
         return m
 
     # ------------------------------------------------------------------ once per second
+    def _forget(self, ax: int) -> None:
+        """Block forgetting R -= R * 2**-forget_shift (rounded) of the axle's normal
+        equations, then `_renormalise`."""
+        kf = self.cal.forget_shift
+        rr = self.rr_s32[ax]
+        ry = self.ry_s32[ax]
+        for t in range(N_TRI):
+            v = rr[t]
+            rr[t] = v - rshift_round(v, kf)
+        for i in range(N_REGRESSORS):
+            v = ry[i]
+            ry[i] = v - rshift_round(v, kf)
+        self._renormalise(ax)
+
+    def _renormalise(self, ax: int) -> None:
+        """Rescale the axle's int32 normal equations after forgetting, so that every
+        diagonal word is below 2**NE_DIAG_BITS and, where there is room, within a factor 4
+        of it (shifts of whole bits, >= NE_SHIFT_MIN).
+
+        Each regressor shift s_i moves by d_i = ceil((b_i - NE_DIAG_BITS) / 2) (b_i the
+        diagonal's bit length) when the diagonal is too long, or by -floor((NE_DIAG_BITS -
+        b_i) / 2) when it has 2 bits or more to spare; entry (i, j) is shifted by d_i +
+        d_j (right with rounding, or left, exact). Off-diagonal words stay below the
+        diagonals' bound (Cauchy-Schwarz). The shift of y follows the longest ry word
+        after the regressor shifts, by whole bits. Bounded: 65 shifts per axle."""
+        rr = self.rr_s32[ax]
+        ry = self.ry_s32[ax]
+        rs = self.rs_u8[ax]
+        d = [0] * N_REGRESSORS
+        t = 0
+        for i in range(N_REGRESSORS):
+            b = bitlen_u64(rr[t])  # a diagonal word is >= 0 (a sum of rounded squares)
+            if b > NE_DIAG_BITS:
+                d[i] = (b - NE_DIAG_BITS + 1) >> 1
+            elif b <= NE_DIAG_BITS - 2:
+                d[i] = -((NE_DIAG_BITS - b) >> 1)
+                if rs[i] + d[i] < NE_SHIFT_MIN:
+                    d[i] = NE_SHIFT_MIN - rs[i]
+            t += N_REGRESSORS - i
+        m = 0
+        for i in range(N_REGRESSORS):
+            v = ry[i]
+            b = bitlen_u64(-v if v < 0 else v) - d[i]
+            m = b if b > m else m
+        ys = self.ys_u8[ax]
+        dy = 0
+        if m > NE_DIAG_BITS:
+            dy = m - NE_DIAG_BITS
+        elif m < NE_DIAG_BITS - 2:
+            dy = m - NE_DIAG_BITS + 1
+            if ys + dy < NE_SHIFT_MIN:
+                dy = NE_SHIFT_MIN - ys
+        t = 0
+        for i in range(N_REGRESSORS):
+            for j in range(i, N_REGRESSORS):
+                rr[t] = _shift_round(rr[t], d[i] + d[j])
+                t += 1
+            ry[i] = _shift_round(ry[i], d[i] + dy)
+            rs[i] += d[i]
+        self.ys_u8[ax] = ys + dy
+
+    def _theta(self, ax: int, sat: SatCounter) -> tuple[list[int], list[int], int]:
+        """The axle's least-squares solution of its scaled normal equations, in unscaled
+        units: ``theta_i = th[i] * 2**(e_r - e[i] - 30)`` (`solve_normal_q30`, whose
+        exponents are moved by the regressor shifts s_i and the shift of y)."""
+        th, e, e_r = solve_normal_q30(self.rr_s32[ax], self.ry_s32[ax], N_REGRESSORS,
+                                      self.cal.ridge_q30, sat)
+        rs = self.rs_u8[ax]
+        return th, [e[i] + rs[i] for i in range(N_REGRESSORS)], e_r + self.ys_u8[ax]
+
     def _solve(self, ax: int) -> None:
         """Forget, solve, update health/load/confidence of the axle's two corners."""
         cal = self.cal
         cl, cr = AXLES[ax][0], AXLES[ax][1]
         sat = self.sat[cl]
-        rr = self.rr[ax]
-        ry = self.ry[ax]
-        kf = cal.forget_shift
-        for t in range(N_TRI):
-            v = rr[t]
-            if v > _S64_HI or v < _S64_LO:
-                v = sat_s64(v, sat)
-            rr[t] = v - rshift_round(v, kf)
-        for i in range(N_REGRESSORS):
-            v = ry[i]
-            if v > _S64_HI or v < _S64_LO:
-                v = sat_s64(v, sat)
-            ry[i] = v - rshift_round(v, kf)
+        self._forget(ax)
         n_new = self.n_acc[ax]
         self.n_acc[ax] = 0
         for c in (cl, cr):
@@ -524,7 +605,7 @@ class DamperEstimator:
             return
         if self.valid_ticks[ax] < cal.solve_period_ticks:
             return
-        th, e, e_r = solve_normal_q30(rr, ry, N_REGRESSORS, cal.ridge_q30, sat)
+        th, e, e_r = self._theta(ax, sat)
         for side, c in ((0, cl), (1, cr)):
             ix = side
             idd = 2 + side
