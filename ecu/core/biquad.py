@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ecu.core.fixmath import Q31_MAX, Q31_MIN, SatCounter, rshift_round, sat_q31, sat_s64
+from ecu.core.fixmath import Q31_MAX, Q31_MIN, S64_MAX, S64_MIN, SatCounter, sat_q31, sat_s64
 
 #: Coefficient words per stage: b0, b1, b2, -a1, -a2 (CMSIS order and sign).
 COEFFS_PER_STAGE = 5
@@ -80,7 +80,7 @@ class BiquadCascadeDf1Q31:
     Cost per stage and sample: 5 multiply-accumulates (32x32->64), 1 shift, 1 saturation.
     """
 
-    __slots__ = ("coeffs", "state_q31", "sat", "round_output", "_shift")
+    __slots__ = ("coeffs", "state_q31", "sat", "round_output", "_shift", "_half")
 
     def __init__(
         self,
@@ -94,6 +94,8 @@ class BiquadCascadeDf1Q31:
         self.sat = sat if sat is not None else SatCounter()
         self.round_output = round_output
         self._shift = 31 - coeffs.post_shift
+        # the rounding constant of rshift_round (0: truncating shift, or shift 0)
+        self._half = 1 << (self._shift - 1) if round_output and self._shift > 0 else 0
         self.state_q31: list[int] = [0] * (STATE_PER_STAGE * coeffs.num_stages)
 
     def reset(self) -> None:
@@ -103,23 +105,29 @@ class BiquadCascadeDf1Q31:
 
     def process_q31(self, x_q31: int) -> int:
         """Filter one int32 sample; returns the int32 output of the last stage."""
-        x = sat_q31(x_q31, self.sat)
+        sat = self.sat
+        x = x_q31
+        if x > Q31_MAX or x < Q31_MIN:
+            x = sat_q31(x, sat)
         st = self.state_q31
         shift = self._shift
-        sat = self.sat
-        for k, (b0, b1, b2, na1, na2) in enumerate(self.coeffs.stages_q31):
-            i = k * STATE_PER_STAGE
+        half = self._half
+        i = 0
+        for b0, b1, b2, na1, na2 in self.coeffs.stages_q31:
             x1, x2, y1, y2 = st[i], st[i + 1], st[i + 2], st[i + 3]
-            acc_s64 = sat_s64(b0 * x + b1 * x1 + b2 * x2 + na1 * y1 + na2 * y2, sat)
-            if self.round_output:
-                y = sat_q31(rshift_round(acc_s64, shift), sat)
-            else:
-                y = sat_q31(acc_s64 >> shift, sat)
+            acc_s64 = b0 * x + b1 * x1 + b2 * x2 + na1 * y1 + na2 * y2
+            if acc_s64 > S64_MAX or acc_s64 < S64_MIN:
+                acc_s64 = sat_s64(acc_s64, sat)
+            # rshift_round(acc, shift) when rounding, a plain arithmetic shift otherwise
+            y = (acc_s64 + half) >> shift
+            if y > Q31_MAX or y < Q31_MIN:
+                y = sat_q31(y, sat)
             st[i] = x
             st[i + 1] = x1
             st[i + 2] = y
             st[i + 3] = y1
             x = y
+            i += STATE_PER_STAGE
         return x
 
     def process_block(self, xs_q31: list[int] | tuple[int, ...]) -> list[int]:

@@ -383,6 +383,10 @@ class DtcManager:
             return  # freeze: the counter and status stay as they are
         deb = self.config.kinds[DTC_TABLE[index].kind].debounce
         cnt = self.debounce_s16[index]
+        if ((result == Report.PASSED or result == Report.PREPASSED)
+                and cnt == deb.pass_threshold
+                and not self.status_u8[index] & (TF | TNCTOC | TNCSLC)):
+            return  # passed and qualified already: the report changes nothing
         if result == Report.PREFAILED:
             if deb.jump_up and cnt < deb.jump_up_value:
                 cnt = deb.jump_up_value

@@ -176,8 +176,6 @@ class DamperEstimator:
         self._conf_data_q30 = div_sat(1, max(1, cal.conf_ticks_full), 30, 32)
         self._conf_spread_q30 = div_sat(1, max(1, cal.conf_spread_ref_q15), 30, 32)
         self._fade_recip_q16 = div_sat(1, cal.rh_jack_fade_raw, 16, 32)
-        self._tri_i = [i for i in range(N_REGRESSORS) for _ in range(i, N_REGRESSORS)]
-        self._tri_j = [j for i in range(N_REGRESSORS) for j in range(i, N_REGRESSORS)]
 
     # ------------------------------------------------------------------ per sample
     def step(self, body_q4_11: tuple[int, ...], wheel_q4_11: tuple[int, ...],
