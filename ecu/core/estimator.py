@@ -182,7 +182,8 @@ class DamperEstimator:
              ok: tuple[bool, ...], ride_s12: tuple[int, ...] = (0, 0, 0, 0),
              ride_fresh: tuple[bool, ...] = (False, False, False, False)) -> None:
         """One tick. Formats: inputs int16 counts (ride height s12, 0.05 mm, only where
-        ``ride_fresh``); all state int32, sums int64."""
+        ``ride_fresh``); state int32 (the normal equations too), products and a few sums
+        int64."""
         cal = self.cal
         k = cal.bp_shift
         half = 1 << (k - 1)
