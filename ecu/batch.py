@@ -226,7 +226,7 @@ def _chk(s, flag):
 
 @njit(cache=True)
 def _shs(x, e, sat, c):
-    """linsolve._shift_signed."""
+    """linsolve.shift_signed."""
     if e > 0:
         return _rsr(x, e) if e < 63 else 0
     if e < 0:
@@ -539,16 +539,9 @@ def _ride_load_trusted_nb(c4, c, m, cs, cal_rem):
 
 
 @njit(cache=True)
-def _shift_round_nb(x, n):
-    """estimator._shift_round."""
-    if n > 0:
-        return (x + (1 << (n - 1))) >> n
-    return x << (-n) if n < 0 else x
-
-
-@njit(cache=True)
-def _renorm_nb(rr, ry, rsh):
-    """DamperEstimator._renormalise on one axle's words (rsh: 10 regressor shifts, y)."""
+def _renorm_nb(rr, ry, rsh, sat, c):
+    """DamperEstimator._renormalise on one axle's words (rsh: 10 regressor shifts, y;
+    saturations, which the bound rules out, would count at corner c)."""
     d = np.zeros(10, np.int64)
     t = 0
     for i in range(10):
@@ -576,9 +569,9 @@ def _renorm_nb(rr, ry, rsh):
     t = 0
     for i in range(10):
         for j in range(i, 10):
-            rr[t] = _shift_round_nb(rr[t], d[i] + d[j])
+            rr[t] = _shs(rr[t], d[i] + d[j], sat, c)
             t += 1
-        ry[i] = _shift_round_nb(ry[i], d[i] + dy)
+        ry[i] = _shs(ry[i], d[i] + dy, sat, c)
         rsh[i] += d[i]
     rsh[10] = ys + dy
 
@@ -609,7 +602,7 @@ def _solve_nb(ax, rr, ry, rsh, cnt2, cnt4, vms, sat, cs, cal_rem, flag):
     for i in range(ryf.shape[0]):
         v = ryf[i]
         ryf[i] = v - _rsr(v, kf)
-    _renorm_nb(rrf, ryf, rshf)
+    _renorm_nb(rrf, ryf, rshf, st, cl)
     n_new = cnt2[0, ax]
     for c in (cl, cr):
         f_q15 = (c4[1, c] * cs[3]) >> 8

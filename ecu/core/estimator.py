@@ -31,7 +31,7 @@ from ecu.core.fixmath import (
     sat_q31,
     sat_s64,
 )
-from ecu.core.linsolve import bitlen_u64, ratio_q16, solve_normal_q30
+from ecu.core.linsolve import bitlen_u64, ratio_q16, shift_signed, solve_normal_q30
 
 # Corner states (DBC DAMPER_STATUS STATE value table).
 INIT = 0
@@ -90,14 +90,6 @@ def _bush(st: list[int], j: int, x: int, q30: tuple[int, int, int], sat: SatCoun
     st[j] = x
     st[j + 1] = y
     return y
-
-
-def _shift_round(x: int, n: int) -> int:
-    """x * 2**-n: right shift with round half up for n > 0, exact left shift for n < 0
-    (the caller bounds the result)."""
-    if n > 0:
-        return rshift_round(x, n)
-    return x << -n if n < 0 else x
 
 
 class DamperEstimator:
@@ -533,6 +525,7 @@ class DamperEstimator:
         rr = self.rr_s32[ax]
         ry = self.ry_s32[ax]
         rs = self.rs_u8[ax]
+        sat = self.sat[AXLES[ax][0]]
         d = [0] * N_REGRESSORS
         t = 0
         for i in range(N_REGRESSORS):
@@ -560,9 +553,9 @@ class DamperEstimator:
         t = 0
         for i in range(N_REGRESSORS):
             for j in range(i, N_REGRESSORS):
-                rr[t] = _shift_round(rr[t], d[i] + d[j])
+                rr[t] = shift_signed(rr[t], d[i] + d[j], sat)
                 t += 1
-            ry[i] = _shift_round(ry[i], d[i] + dy)
+            ry[i] = shift_signed(ry[i], d[i] + dy, sat)
             rs[i] += d[i]
         self.ys_u8[ax] = ys + dy
 

@@ -29,7 +29,7 @@ def bitlen_u64(x: int) -> int:
     return 32 - clz32(x & 0xFFFFFFFF)
 
 
-def _shift_signed(x: int, e: int, sat: SatCounter) -> int:
+def shift_signed(x: int, e: int, sat: SatCounter) -> int:
     """x * 2**-e with rounding (e > 0) or saturating left shift (e < 0), int64."""
     if e > 0:
         return rshift_round(x, e) if e < 63 else 0
@@ -79,19 +79,19 @@ def solve_normal_q30(
     idx = 0
     for i in range(n):
         for j in range(i, n):
-            v = _shift_signed(r_upper[idx], e[i] + e[j], sat)
+            v = shift_signed(r_upper[idx], e[i] + e[j], sat)
             a[i][j] = v
             a[j][i] = v
             idx += 1
         a[i][i] = sat_s64(a[i][i] + ridge_q30, sat)
     rmax = 0
     for i in range(n):
-        t = _shift_signed(rhs[i], e[i], sat)
+        t = shift_signed(rhs[i], e[i], sat)
         t = -t if t < 0 else t
         if t > rmax:
             rmax = t
     e_r = bitlen_u64(rmax) - 30 if rmax > 0 else 0
-    b_q30 = [_shift_signed(_shift_signed(rhs[i], e[i], sat), e_r, sat) for i in range(n)]
+    b_q30 = [shift_signed(shift_signed(rhs[i], e[i], sat), e_r, sat) for i in range(n)]
     # LDL^T, L unit lower (Q30), d (Q30); w[j][k] = L[j][k] * d[k].
     lo = [[0] * n for _ in range(n)]
     d = [0] * n
@@ -115,7 +115,7 @@ def solve_normal_q30(
             for k in range(j):
                 t -= rshift_round(li[k] * wj[k], 30)
             t = sat_s64(t, sat)
-            li[j] = _shift_signed(sat_s64(t * rec, sat), 31 - z, sat)
+            li[j] = shift_signed(sat_s64(t * rec, sat), 31 - z, sat)
         for i in range(j + 1, n):
             w[i][j] = sat_s64(rshift_round(lo[i][j] * d[j], 30), sat)
     # Forward, diagonal, backward substitution.
@@ -134,7 +134,7 @@ def solve_normal_q30(
         pre = 0
         while (yi >> pre) >= (1 << 32) or (yi >> pre) < -(1 << 32):
             pre += 1
-        zq[i] = _shift_signed(sat_s64((yi >> pre) * rec, sat), 31 - z - pre, sat)
+        zq[i] = shift_signed(sat_s64((yi >> pre) * rec, sat), 31 - z - pre, sat)
     th = [0] * n
     for i in range(n - 1, -1, -1):
         t = zq[i]
@@ -167,9 +167,9 @@ def ratio_q16(num: int, den: int, exp2: int, sat: SatCounter) -> int:
         return div_sat(n32, d32, fb, 32, sat)
     if fb > 30:
         q = div_sat(n32, d32, 30, 32, sat)
-        return _clip32(_shift_signed(q, 30 - fb, sat), sat)
+        return _clip32(shift_signed(q, 30 - fb, sat), sat)
     q = div_sat(n32, d32, 0, 32, sat)
-    return _clip32(_shift_signed(q, -fb, sat), sat)
+    return _clip32(shift_signed(q, -fb, sat), sat)
 
 
 def _clip32(x: int, sat: SatCounter) -> int:
