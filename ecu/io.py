@@ -37,6 +37,8 @@ RIDE_ID = codec.message("RIDE_HEIGHT").frame_id
 RIDE_SIGNALS = tuple(f"RIDE_HEIGHT_{c}" for c in CORNERS)
 RIDE_RAW_LIMITS = (-2048, 2047)  # 12-bit signed: a value at a limit is a saturated sensor
 RX_IDS = frozenset((*ACCEL_IDS, RIDE_ID, SPEED_ID, CYCLE_ID))
+TX_IDS = frozenset(codec.message(n).frame_id
+                   for n in (*(f"DAMPER_STATUS_{c}" for c in CORNERS), "DTC_REPORT"))
 # Receive-side counter tolerance: up to 2 lost frames in a row still give OK (the lost
 # samples show up as missing SAMPLE_TICKs); more is WRONGSEQUENCE.
 MAX_DELTA_COUNTER = 3

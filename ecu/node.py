@@ -284,6 +284,17 @@ class EcuNode:
             self._send(io.encode_dtc_report(index, code, status, total, out.amber_lamp,
                                             self.senders))
 
+    def dtcs_changed(self, status: tuple[int, ...], amber_lamp: bool) -> None:
+        """The event memory changed outside a step (ClearDiagnosticInformation): send a
+        DTC_REPORT for every DTC whose status changed, and persist at once."""
+        if self.last_output is not None:
+            before = self.last_dtc_status or tuple(self.last_output.dtc_status)
+            self.last_output = self.last_output._replace(dtc_status=status,
+                                                         amber_lamp=amber_lamp)
+            self._send_dtcs(before)
+            self.last_dtc_status = tuple(status)
+        self._persist()
+
     def report(self) -> None:
         """Send the current status of every corner and every DTC now."""
         if self.last_output is not None:

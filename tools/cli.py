@@ -30,6 +30,7 @@ SUBCOMMANDS: dict[str, str] = {
     "replay": "tools.cmd_replay",
     "import-csv": "tools.cmd_import_csv",
     "eval": "tools.cmd_eval",
+    "diag": "tools.cmd_diag",
 }
 
 

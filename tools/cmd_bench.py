@@ -149,10 +149,9 @@ def _damper_dtc_codes() -> tuple[int, ...] | None:
 
 def format_dtc(code: int) -> str:
     """ISO 14229-1 3-byte DTC as SAE J2012 text, e.g. C1A00-92."""
-    two = code >> 8
-    letter = "PCBU"[two >> 14]
-    return f"{letter}{(two >> 12) & 3}{(two >> 8) & 0xF:X}{(two >> 4) & 0xF:X}{two & 0xF:X}" \
-        f"-{code & 0xFF:02X}"
+    from tools.dashboard.dtc import dtc_text
+
+    return dtc_text(code)
 
 
 # ---- children ---------------------------------------------------------------------------

@@ -2,7 +2,9 @@
 
 Receives ACCEL_<C>, RIDE_HEIGHT, VEHICLE_SPEED and OPERATION_CYCLE, runs the integer firmware core
 (ecu.core EcuCore) per 200 Hz tick, sends DAMPER_STATUS_<C> every 100 ms of sample time and
-DTC_REPORT on change and every 1 s, and persists the DTC snapshot when it changes.
+DTC_REPORT on change and every 1 s, and persists the DTC snapshot when it changes. Serves
+UDS (ISO 14229-1 over ISO-TP) on 0x7A2 / 0x7AA, functional 0x7DF: read and clear the DTCs,
+read the damper status (`shockbench diag`).
 SIGTERM / SIGINT: finish the pending ticks, send a last status, save, exit 0.
 """
 
@@ -19,6 +21,7 @@ from dbc import CORNERS
 from dbc import bus as canbus
 from ecu import io
 from ecu.node import EcuNode
+from ecu.uds_transport import FUNCTIONAL_ID, REQUEST_ID, RESPONSE_ID
 from tools.cli import CliError
 from tools.signals import stop_on_signals
 
@@ -29,6 +32,29 @@ RX_FILTERS = [
     {"can_id": io.SPEED_ID, "can_mask": 0x7FF, "extended": False},
     {"can_id": io.CYCLE_ID, "can_mask": 0x7FF, "extended": False},
 ]
+
+
+def rx_filters(uds_ids: tuple[int, ...]) -> list[dict[str, Any]]:
+    """The sensor frames plus the UDS request ids."""
+    return RX_FILTERS + [{"can_id": i, "can_mask": 0x7FF, "extended": False} for i in uds_ids]
+
+
+def can_id(text: str) -> int:
+    """An 11-bit CAN id from decimal or 0x hex text (argparse type)."""
+    try:
+        value = int(text, 0)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a CAN id (e.g. 0x7A2)") from None
+    if not 0 <= value <= 0x7FF:
+        raise argparse.ArgumentTypeError(f"{text} is not an 11-bit CAN id (0..0x7FF)")
+    return value
+
+
+def add_uds_id_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--uds-request-id", type=can_id, default=REQUEST_ID, metavar="ID",
+                        help=f"UDS physical request id (default {REQUEST_ID:#05x})")
+    parser.add_argument("--uds-response-id", type=can_id, default=RESPONSE_ID, metavar="ID",
+                        help=f"UDS response id (default {RESPONSE_ID:#05x})")
 
 
 def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
@@ -44,6 +70,9 @@ def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument("--no-persist", action="store_true",
                         help="start with a fresh DTC memory and save nothing")
     parser.add_argument("--json", action="store_true", help="print the final summary as JSON")
+    add_uds_id_arguments(parser)
+    parser.add_argument("--no-uds", action="store_true",
+                        help="no diagnostic server (UDS on ISO-TP)")
     add_corners_argument(parser)
     canbus.add_bus_arguments(parser)
     parser.set_defaults(run=run)
@@ -115,6 +144,17 @@ def build_core(args: argparse.Namespace, snapshot: tuple[int, ...] | None) -> An
                    fitted=parse_corners(getattr(args, "corners", None)))
 
 
+def build_uds(node: EcuNode, core: Any, send: Any, args: argparse.Namespace) -> Any:
+    """The UDS server on the core's event memory, behind its ISO-TP endpoint."""
+    from ecu.diagnostics import NodeDiagnostics
+    from ecu.uds_server import UdsServer
+    from ecu.uds_transport import UdsEndpoint
+
+    server = UdsServer(NodeDiagnostics(node, core.dtc), time.monotonic)
+    return UdsEndpoint(server, send, args.uds_request_id, args.uds_response_id, FUNCTIONAL_ID,
+                       warn=node.warn)
+
+
 def run(args: argparse.Namespace) -> int:
     store: SnapshotStore | None = None
     snapshot = None
@@ -130,23 +170,37 @@ def run(args: argparse.Namespace) -> int:
         except (ValueError, OSError) as err:
             raise CliError(f"DTC store {path}: {err}") from None
     core = build_core(args, snapshot)
+    uds_ids = () if args.no_uds else (args.uds_request_id, FUNCTIONAL_ID)
+    if not args.no_uds and len({args.uds_request_id, args.uds_response_id, FUNCTIONAL_ID}) < 3:
+        raise CliError(f"--uds-request-id {args.uds_request_id:#x} and --uds-response-id "
+                       f"{args.uds_response_id:#x} must differ from each other and from the "
+                       f"functional id {FUNCTIONAL_ID:#x}")
+    clash = [] if args.no_uds else \
+        sorted((set(uds_ids) | {args.uds_response_id}) & (io.RX_IDS | io.TX_IDS))
+    if clash:
+        raise CliError(f"UDS id {clash[0]:#x} is a frame of the DBC; pick another")
     try:
-        bus = canbus.open_bus(args, can_filters=RX_FILTERS)
+        bus = canbus.open_bus(args, can_filters=rx_filters(uds_ids))
     except canbus.BusError as err:
         raise CliError(str(err)) from None
     node = EcuNode(core, bus.send, save_snapshot=store.save if store else None)
+    diag = None if args.no_uds else build_uds(node, core, bus.send, args)
     print(f"shockbench ecu: running on {bus.channel_info}", file=sys.stderr, flush=True)
     status = 0
     try:
         with stop_on_signals() as stop, canbus.bus_errors(bus):
             last_rx = time.monotonic()
             while not stop.is_set():
-                msg = bus.recv(0.05)
-                if msg is not None:
+                msg = bus.recv(diag.wait_s(0.05) if diag is not None else 0.05)
+                if msg is not None and diag is not None and diag.accepts(msg):
+                    diag.on_frame(msg)
+                elif msg is not None:
                     node.on_frame(msg)
                     last_rx = time.monotonic()
                 elif time.monotonic() - last_rx > IDLE_FLUSH_S:
                     node.on_idle()
+                if diag is not None:
+                    diag.poll()
             node.finish()
     except canbus.BusError as err:
         print(f"shockbench ecu: error: {err}", file=sys.stderr)
@@ -157,10 +211,15 @@ def run(args: argparse.Namespace) -> int:
     finally:
         canbus.shutdown_quietly(bus)
     summary = node.summary()
+    if diag is not None:
+        summary["uds"] = diag.summary()
     if args.json:
         print(json.dumps(summary))
     else:
+        uds = summary.get("uds")
+        served = (f", UDS {uds['requests']} requests, transport errors {uds['errors'] or 'none'}"
+                  if uds else "")
         print(f"shockbench ecu: stopped: {summary['ticks']} ticks, {summary['frames_in']} frames "
-              f"in, {summary['frames_out']} out, errors {summary['errors'] or 'none'}",
+              f"in, {summary['frames_out']} out, errors {summary['errors'] or 'none'}{served}",
               file=sys.stderr)
     return status

@@ -66,9 +66,9 @@ def _idle_flush_s() -> float:
 
 def dtc_name(code: int) -> str:
     """SAE J2012 text of a 3-byte ISO 14229 DTC, e.g. 0x5A0092 -> 'C1A00-92'."""
-    two = code >> 8
-    letter = "PCBU"[(two >> 14) & 3]
-    return f"{letter}{(two >> 12) & 3}{two & 0xFFF:03X}-{code & 0xFF:02X}"
+    from tools.dashboard.dtc import dtc_text
+
+    return dtc_text(code)
 
 
 def damper_dtc_code(corner: int) -> int:

@@ -1,0 +1,155 @@
+"""The ECU's UDS server, byte for byte against ISO 14229-1's message layouts."""
+
+from __future__ import annotations
+
+import pytest
+
+from ecu.diagnostics import fault_detection_counter
+from ecu.uds_server import S3_SERVER_S, UdsServer
+
+CODES = (0x5A0092, 0x5A0192, 0x5A1087)
+
+
+class FakeMemory:
+    """Three DTCs with fixed statuses and counters; records what the server did."""
+
+    def __init__(self) -> None:
+        self.status = [0xAF, 0x50, 0x00]
+        self.fdc = [127, 0, 42]
+        self.cleared = 0
+        self.ready = True
+
+    def dtc_codes(self) -> tuple[int, ...]:
+        return CODES
+
+    def dtc_status(self) -> tuple[int, ...]:
+        return tuple(self.status)
+
+    def dtc_counters(self, index: int) -> dict[str, int]:
+        return {"failed_cycles_u8": 2 + index, "healing_cycles_u8": 7, "aging_cycles_u8": 9}
+
+    def fault_detection_counter(self, index: int) -> int:
+        return self.fdc[index]
+
+    def clear_dtcs(self) -> None:
+        self.cleared += 1
+        self.status = [0x50] * 3
+
+    def damper_status(self, corner: int) -> bytes | None:
+        return bytes((2, 0x73, 0x33, 200, 0x01, 0x40)) if self.ready else None
+
+    def software_version(self) -> bytes:
+        return b"v1"
+
+
+class Clock:
+    def __init__(self) -> None:
+        self.t = 100.0
+
+    def __call__(self) -> float:
+        return self.t
+
+
+@pytest.fixture
+def memory() -> FakeMemory:
+    return FakeMemory()
+
+
+@pytest.fixture
+def clock() -> Clock:
+    return Clock()
+
+
+@pytest.fixture
+def server(memory: FakeMemory, clock: Clock) -> UdsServer:
+    return UdsServer(memory, clock)
+
+
+def ask(server: UdsServer, hex_request: str, functional: bool = False) -> str | None:
+    response = server.handle(bytes.fromhex(hex_request), functional)
+    return None if response is None else response.hex(" ").upper()
+
+
+def test_read_dtc_information_layouts(server: UdsServer) -> None:
+    # 0x01: availability mask, DTCFormatIdentifier 0x01 (ISO 14229-1 DTC format), count
+    assert ask(server, "19 01 08") == "59 01 FF 01 00 01"
+    assert ask(server, "19 01 FF") == "59 01 FF 01 00 02"  # status 0x00 matches no mask
+    # 0x02: availability mask, then DTC high / middle / low byte and status per match
+    assert ask(server, "19 02 08") == "59 02 FF 5A 00 92 AF"
+    assert ask(server, "19 02 50") == "59 02 FF 5A 01 92 50"  # 0xAF & 0x50 = 0
+    assert ask(server, "19 02 70") == "59 02 FF 5A 00 92 AF 5A 01 92 50"
+    assert ask(server, "19 02 00") == "59 02 FF"
+    # 0x0A: every supported DTC, whatever its status
+    assert ask(server, "19 0A") == "59 0A FF 5A 00 92 AF 5A 01 92 50 5A 10 87 00"
+    # 0x06: DTC, status, then record number and data for each record asked for
+    assert ask(server, "19 06 5A 01 92 FF") == "59 06 5A 01 92 50 01 03 02 07 03 09"
+    assert ask(server, "19 06 5A 00 92 02") == "59 06 5A 00 92 AF 02 07"
+    # 0x14: DTC and fault detection counter of the prefailed DTCs only (1..126)
+    assert ask(server, "19 14") == "59 14 5A 10 87 2A"
+
+
+def test_clear_all_groups(server: UdsServer, memory: FakeMemory) -> None:
+    assert ask(server, "14 FF FF FF") == "54"
+    assert memory.cleared == 1 and memory.status == [0x50] * 3
+    assert ask(server, "14 5A 00 92") == "7F 14 31"  # single-DTC clear: not supported
+    assert ask(server, "14 FF FF") == "7F 14 13"
+    assert memory.cleared == 1
+
+
+def test_read_data_by_identifier(server: UdsServer, memory: FakeMemory) -> None:
+    assert ask(server, "22 FD 00") == "62 FD 00 02 73 33 C8 01 40"
+    assert ask(server, "22 F1 95 FD 03") == "62 F1 95 76 31 FD 03 02 73 33 C8 01 40"
+    assert ask(server, "22 FD 04") == "7F 22 31"
+    assert ask(server, "22 FD") == "7F 22 13"
+    memory.ready = False  # no sample processed yet
+    assert ask(server, "22 FD 00") == "7F 22 22"
+
+
+def test_sessions_tester_present_and_s3(server: UdsServer, clock: Clock) -> None:
+    # P2 server 50 ms (0x0032), P2* server 5000 ms in 10 ms units (0x01F4)
+    assert ask(server, "10 03") == "50 03 00 32 01 F4"
+    assert server.session == 3
+    assert ask(server, "3E 00") == "7E 00"
+    assert ask(server, "3E 80") is None  # suppressPosRspMsgIndicationBit
+    clock.t += S3_SERVER_S - 0.1
+    ask(server, "3E 80")
+    assert server.session == 3  # kept alive
+    clock.t += S3_SERVER_S + 0.1
+    ask(server, "3E 80")
+    assert server.session == 1  # S3 ran out: back to the default session
+    assert ask(server, "10 02") == "7F 10 12"  # programming session: not supported
+    assert ask(server, "10 81") is None  # default session, response suppressed
+    assert server.session == 1
+
+
+def test_negative_responses_and_their_order(server: UdsServer) -> None:
+    assert ask(server, "31 01 FF 00") == "7F 31 11"  # RoutineControl: not supported
+    assert ask(server, "19") == "7F 19 13"
+    assert ask(server, "19 04 5A 00 92 01") == "7F 19 12"  # snapshots: not supported
+    assert ask(server, "19 02") == "7F 19 13"
+    assert ask(server, "19 06 5A 00 93 FF") == "7F 19 31"  # no such DTC
+    assert ask(server, "19 06 5A 00 92 04") == "7F 19 31"  # no such record
+    assert ask(server, "19 82 08") == "7F 19 12"  # 0x19 has no suppress bit
+    assert ask(server, "3E 01") == "7F 3E 12"
+    assert ask(server, "3E 00 00") == "7F 3E 13"
+    assert ask(server, "") is None
+
+
+def test_functional_requests_suppress_some_negative_responses(server: UdsServer) -> None:
+    """ISO 14229-1 7.5: no 0x11, 0x12 or 0x31 to a functionally addressed request."""
+    assert ask(server, "31 01 FF 00", functional=True) is None
+    assert ask(server, "3E 01", functional=True) is None
+    assert ask(server, "22 FD 09", functional=True) is None
+    assert ask(server, "3E 00 00", functional=True) == "7F 3E 13"
+    assert ask(server, "3E 00", functional=True) == "7E 00"
+
+
+@pytest.mark.parametrize(("counter", "fail", "passed", "fdc"), [
+    (0, 3, -3, 0), (1, 3, -3, 42), (2, 3, -3, 84), (3, 3, -3, 127),
+    (-1, 3, -3, -42), (-3, 3, -3, -128), (100, 200, -200, 63), (-200, 200, -200, -128),
+    (5, 3, -3, 127), (-9, 3, -3, -128),
+])
+def test_fault_detection_counter_scaling(counter: int, fail: int, passed: int,
+                                         fdc: int) -> None:
+    """+127 at the failed threshold, -128 at the passed one, linear between (toward 0)."""
+    assert fault_detection_counter(counter, fail, passed) == fdc

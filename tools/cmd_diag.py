@@ -1,0 +1,164 @@
+"""`shockbench diag`: a UDS tester (ISO 14229-1 over ISO-TP) for the running ECU.
+
+    shockbench diag dtcs [--all | --mask 0x09] [--counters] [--json]
+    shockbench diag clear
+    shockbench diag status [--json]
+
+`dtcs` reads the DTCs whose status has a bit of the mask set (default 0x2F: failed now,
+this cycle, pending, confirmed or since the last clear), or every supported DTC with
+--all; --counters adds each one's failed / passed / aging operation cycles. `clear` is
+ClearDiagnosticInformation for all groups. `status` reads each corner's damper state,
+health and confidence and the ECU's software version. Exit 1 when the ECU does not answer
+or refuses (the negative response code is named).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Any
+
+import udsoncan.exceptions
+
+from dbc import CORNERS
+from dbc import bus as canbus
+from tools.cli import CliError
+from tools.cmd_ecu import add_uds_id_arguments
+
+DEFAULT_MASK = 0x2F  # TF | TFTOC | PDTC | CDTC | TFSLC
+
+
+def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
+    parser = subparsers.add_parser(
+        "diag", help="read and clear the ECU's DTCs over UDS",
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("action", choices=("dtcs", "clear", "status"))
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument("--mask", type=_mask, default=DEFAULT_MASK, metavar="BYTE",
+                       help=f"status mask for dtcs (default {DEFAULT_MASK:#04x})")
+    group.add_argument("--all", action="store_true", help="dtcs: every supported DTC")
+    parser.add_argument("--counters", action="store_true",
+                        help="dtcs: each DTC's operation-cycle counters (extended data)")
+    parser.add_argument("--timeout-s", type=float, default=2.0,
+                        help="response timeout (default 2 s)")
+    parser.add_argument("--json", action="store_true", help="machine-readable output")
+    add_uds_id_arguments(parser)
+    canbus.add_bus_arguments(parser)
+    parser.set_defaults(run=run)
+    return parser
+
+
+def _mask(text: str) -> int:
+    try:
+        value = int(text, 0)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a status mask (e.g. 0x08)") from None
+    if not 0 <= value <= 0xFF:
+        raise argparse.ArgumentTypeError(f"status mask {text} is not one byte")
+    return value
+
+
+def run(args: argparse.Namespace) -> int:
+    from tools.diag_client import connect
+
+    if args.timeout_s <= 0:
+        raise CliError(f"--timeout-s {args.timeout_s}: must be > 0")
+    try:
+        bus = canbus.open_bus(args, autostart=False)
+    except canbus.BusError as err:
+        raise CliError(str(err)) from None
+    try:
+        with connect(bus, args.uds_request_id, args.uds_response_id, args.timeout_s) as t:
+            result = _ACTIONS[args.action](t, args)
+    except udsoncan.exceptions.TimeoutException:
+        print(f"shockbench diag: error: no response to a request on {args.uds_request_id:#05x} "
+              f"within {args.timeout_s:g} s (is `shockbench ecu` on this bus?)",
+              file=sys.stderr)
+        return 1
+    except udsoncan.exceptions.NegativeResponseException as err:
+        r = err.response
+        print(f"shockbench diag: error: the ECU refused: {r.code_name} ({r.code:#04x})",
+              file=sys.stderr)
+        return 1
+    except (udsoncan.exceptions.InvalidResponseException,
+            udsoncan.exceptions.UnexpectedResponseException) as err:
+        print(f"shockbench diag: error: bad response: {err}", file=sys.stderr)
+        return 1
+    finally:
+        canbus.shutdown_quietly(bus)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print(_text(args.action, result))
+    return 0
+
+
+def _dtcs(t: Any, args: argparse.Namespace) -> dict[str, Any]:
+    records = t.dtcs(0xFF) if args.all else t.dtcs(args.mask)
+    if args.all:
+        from ecu.core.dtc import DTC_CODES
+
+        present = {r.code for r in records}
+        records += [r for r in _supported(t) if r.code not in present and r.code in DTC_CODES]
+    if args.counters:
+        records = [t.with_counters(r) for r in records]
+    return {"mask": None if args.all else args.mask, "dtcs": [r.as_dict() for r in records]}
+
+
+def _supported(t: Any) -> list[Any]:
+    from tools.diag_client import DtcRecord
+
+    response = t.client.get_supported_dtc()
+    return [DtcRecord(d.id, d.status.get_byte_as_int()) for d in response.service_data.dtcs]
+
+
+def _clear(t: Any, args: argparse.Namespace) -> dict[str, Any]:
+    t.clear()
+    return {"cleared": True, "remaining": t.count(DEFAULT_MASK)}
+
+
+def _state_names() -> dict[int, str]:
+    """The DBC's names of the DAMPER_STATUS STATE values."""
+    from dbc import codec
+
+    choices = codec.message("DAMPER_STATUS_FL").get_signal_by_name("STATE").choices
+    return {int(k): str(v) for k, v in (choices or {}).items()}
+
+
+def _status(t: Any, args: argparse.Namespace) -> dict[str, Any]:
+    names = _state_names()
+    corners = {}
+    for c, name in enumerate(CORNERS):
+        s = t.corner_status(c)
+        corners[name] = {"state": names.get(s.state, str(s.state)),
+                         "health": round(s.health_q15 / 32768, 4),
+                         "confidence": s.confidence_halfpct / 200,
+                         "vrel_rms_mmps": round(s.vrel_rms_q6_mmps / 64, 2)}
+    return {"software_version": t.software_version(), "corners": corners}
+
+
+_ACTIONS = {"dtcs": _dtcs, "clear": _clear, "status": _status}
+
+
+def _text(action: str, result: dict[str, Any]) -> str:
+    if action == "clear":
+        return f"DTCs cleared; {result['remaining']} with a failed status bit now"
+    if action == "status":
+        lines = [result["software_version"]]
+        for name, s in result["corners"].items():
+            lines.append(f"{name}: {s['state']:<16} health {s['health']:.3f}  confidence "
+                         f"{s['confidence']:.0%}  vrel rms {s['vrel_rms_mmps']:.1f} mm/s")
+        return "\n".join(lines)
+    rows = result["dtcs"]
+    if not rows:
+        return "no DTC matches the status mask"
+    lines = []
+    for r in rows:
+        where = f"{r['kind']} {r['corner']}" if r["corner"] else r["kind"]
+        line = f"{r['dtc']}  {where:<20} status {r['status']:#04x}  {', '.join(r['status_bits'])}"
+        if "failed_cycles" in r:
+            line += (f"  (failed {r['failed_cycles']}, passed {r['passed_cycles']}, "
+                     f"aging {r['aging_cycles']} cycles)")
+        lines.append(line)
+    return "\n".join(lines)
