@@ -47,6 +47,8 @@ def test_bench_confirms_worn_front_left(clean_can_env, monkeypatch, tmp_path) ->
     failed = {d["dtc"]: d["status"] for d in summary["dtcs_failed"]}
     assert set(failed) == {fl_code}
     assert failed[fl_code] & CONFIRMED_DTC and failed[fl_code] & WARNING_INDICATOR
+    # a UDS tester read the same from the ECU before it stopped (0x19 0x02, mask 0x09)
+    assert {d["dtc"]: d["status"] for d in summary["uds"]["dtcs_failed"]} == failed
 
     # the dashboard process saw the same: lamp on, FL DTC confirmed with the lamp request
     dash = (run_dir / "dash.log").read_text()

@@ -280,6 +280,7 @@ def run(args: argparse.Namespace) -> int:
     bus: can.BusABC | None = None
     notifier: can.Notifier | None = None
     listener = BusListener()
+    uds_readback: dict[str, Any] = {}
     status = 0
     t0 = time.monotonic()
     try:
@@ -331,6 +332,7 @@ def run(args: argparse.Namespace) -> int:
                 say("interrupted: stopping all children")
                 status = 130
             else:
+                uds_readback = _read_dtcs_over_uds(args)
                 ecu = next(c for c in children if c.name == "ecu")
                 if ecu.stop() != 0:
                     raise ChildFailed(ecu, f"exited with code {ecu.proc.returncode} on stop")
@@ -350,6 +352,7 @@ def run(args: argparse.Namespace) -> int:
     if status != 0:
         return status
     summary = listener.summary()
+    summary["uds"] = uds_readback
     summary["scenario"] = {"road": scenario.road_class, "speed_kph": scenario.speed_kph,
                            "speed_profile": scenario.speed_profile,
                            "duration_s": scenario.duration_s,
@@ -365,6 +368,30 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _read_dtcs_over_uds(args: argparse.Namespace) -> dict[str, Any]:
+    """The failed DTCs as a tester reads them from the ECU over UDS (0x19 0x02, mask 0x09:
+    testFailed or confirmedDTC, as `dtcs_failed`), or the reason it could not."""
+    import udsoncan.exceptions
+
+    from tools.diag_client import connect
+
+    try:
+        bus = canbus.open_bus(args, autostart=False)
+    except canbus.BusError as err:
+        return {"error": str(err)}
+    try:
+        with connect(bus) as tester:
+            records = tester.dtcs(0x09)
+    except (udsoncan.exceptions.TimeoutException,
+            udsoncan.exceptions.NegativeResponseException,
+            udsoncan.exceptions.InvalidResponseException,
+            udsoncan.exceptions.UnexpectedResponseException) as err:
+        return {"error": f"{type(err).__name__}: {err}"}
+    finally:
+        canbus.shutdown_quietly(bus)
+    return {"dtcs_failed": [{"dtc": format_dtc(r.code), "status": r.status} for r in records]}
+
+
 def format_summary(summary: dict[str, Any]) -> str:
     lines = [f"{'corner':<6} {'health %':>8} {'state':<22} service damper"]
     for c, v in summary["corners"].items():
@@ -375,4 +402,11 @@ def format_summary(summary: dict[str, Any]) -> str:
     lines.append(f"amber lamp {lamp}; failed DTCs: "
                  + (", ".join(d["dtc"] for d in summary["dtcs_failed"]) or "none")
                  + f"; {summary['wall_s']} s wall")
+    uds = summary.get("uds") or {}
+    if "dtcs_failed" in uds:
+        lines.append("read over UDS (shockbench diag dtcs): "
+                     + (", ".join(f"{d['dtc']} {d['status']:#04x}" for d in uds["dtcs_failed"])
+                        or "no failed DTC"))
+    elif "error" in uds:
+        lines.append(f"UDS read-back failed: {uds['error']}")
     return "\n".join(lines)
