@@ -262,6 +262,35 @@ def test_realtime_skips_error_frames_and_optionally_recorded_ecu_frames(tmp_path
     assert got[0] is not None and got[0].arbitration_id == accel.arbitration_id
 
 
+def test_realtime_leaves_out_recorded_diagnostic_frames_unless_asked(tmp_path: Path) -> None:
+    """A tester's recorded ClearDiagnosticInformation must not clear a live ECU."""
+    from tools.replay import play_realtime
+
+    accel = next(iter_frames(synthetic(1)))
+    accel.timestamp = 1.0
+    clear = can.Message(timestamp=1.01, arbitration_id=0x7A2, is_extended_id=False,
+                        data=bytes.fromhex("0414FFFFFFCCCCCC"))
+    answer = can.Message(timestamp=1.02, arbitration_id=0x7AA, is_extended_id=False,
+                         data=bytes.fromhex("0154CCCCCCCCCCCC"))
+    extended = can.Message(timestamp=1.03, arbitration_id=0x7A2, is_extended_id=True,
+                           data=b"\x01")  # another network's 29-bit id: not ours
+    path = tmp_path / "diag.log"
+    with can.Logger(path) as log:
+        for m in (accel, clear, answer, extended):
+            log.on_message_received(m)
+    for with_diagnostics, ids in ((False, [accel.arbitration_id, 0x7A2]),
+                                  (True, [accel.arbitration_id, 0x7A2, 0x7AA, 0x7A2])):
+        with can.Bus(interface="virtual", channel="replay-diag") as tx, \
+                can.Bus(interface="virtual", channel="replay-diag") as rx:
+            played = play_realtime(path, tx, with_diagnostics=with_diagnostics)
+            got = []
+            while (msg := rx.recv(0.1)) is not None:
+                got.append(msg)
+        assert [m.arbitration_id for m in got] == ids
+        assert [m.is_extended_id for m in got][-1] is True
+        assert played.skipped_diagnostics == (0 if with_diagnostics else 2)
+
+
 def test_unknown_plot_format_is_a_one_line_error_before_the_replay(
         capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     out = tmp_path / "health.txt"

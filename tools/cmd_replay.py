@@ -53,6 +53,9 @@ def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument("--skip-ecu-outputs", action="store_true",
                         help="--realtime: leave out recorded DAMPER_STATUS / DTC_REPORT frames "
                              "(a live ECU reports instead)")
+    parser.add_argument("--with-diagnostics", action="store_true",
+                        help="--realtime: also send recorded UDS frames (0x7A2 / 0x7AA / 0x7DF; "
+                             "left out by default: a recorded clear would clear a live ECU)")
     parser.add_argument("--skip-s", type=float, default=60.0, metavar="S",
                         help="--realtime: shorten pauses longer than S seconds (default 60)")
     canbus.add_bus_arguments(parser)
@@ -214,7 +217,8 @@ def _run_realtime(args: argparse.Namespace) -> int:
     try:
         with stop_on_signals() as stop, canbus.bus_errors(bus):
             played = play_realtime(args.file, bus, stats, skip_ecu_outputs=args.skip_ecu_outputs,
-                                   skip_s=args.skip_s, stop=stop)
+                                   skip_s=args.skip_s, stop=stop,
+                                   with_diagnostics=args.with_diagnostics)
     except LogReadError as err:
         raise CliError(str(err)) from None
     except canbus.BusError as err:
@@ -229,6 +233,7 @@ def _run_realtime(args: argparse.Namespace) -> int:
         raise _no_frames(stats)
     assert played is not None
     print(f"shockbench replay: {played.sent} frames sent, {stats.malformed_lines} malformed "
-          f"lines, {played.skipped_error_frames} error frames and "
-          f"{played.skipped_ecu_outputs} ECU frames skipped", file=sys.stderr)
+          f"lines, {played.skipped_error_frames} error frames, "
+          f"{played.skipped_ecu_outputs} ECU frames and {played.skipped_diagnostics} "
+          f"diagnostic frames skipped", file=sys.stderr)
     return 0
