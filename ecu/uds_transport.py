@@ -52,6 +52,7 @@ class UdsEndpoint:
         self.ids = frozenset(i for i in (request_id, functional_id) if i is not None)
         self.requests = 0
         self.responses = 0
+        self._busy = False  # a transfer is under way: poll on every loop
         self.errors: dict[str, int] = {}
         self._rx: dict[int, deque[isotp.CanMessage]] = {i: deque() for i in self.ids}
         self._physical = self._layer(request_id, response_id)
@@ -94,6 +95,13 @@ class UdsEndpoint:
                     self._physical.send(response)
                     self.responses += 1
         self._physical.process()
+        self._busy = (self._physical.transmitting() or self._physical.is_rx_active()
+                      or (self._functional is not None and self._functional.is_rx_active()))
+
+    def needs_poll(self) -> bool:
+        """A transfer is under way (its timers and frames need `poll` on every loop); when
+        idle, `on_frame` and a poll per idle wake-up are enough (a poll costs ~10-20 us)."""
+        return self._busy
 
     def wait_s(self, idle_s: float) -> float:
         """How long the receive loop may block: idle_s, or less while a multi-frame

@@ -73,7 +73,8 @@ class EcuOnBus:
             msg = self.bus.recv(self.endpoint.wait_s(0.02))
             if msg is not None and self.endpoint.accepts(msg):
                 self.endpoint.on_frame(msg)
-            self.endpoint.poll()
+            elif msg is None or self.endpoint.needs_poll():  # as tools/cmd_ecu.py does
+                self.endpoint.poll()
 
     def __enter__(self) -> EcuOnBus:
         self._thread.start()

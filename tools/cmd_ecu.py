@@ -199,7 +199,7 @@ def run(args: argparse.Namespace) -> int:
                     last_rx = time.monotonic()
                 elif time.monotonic() - last_rx > IDLE_FLUSH_S:
                     node.on_idle()
-                if diag is not None:
+                if diag is not None and (msg is None or diag.needs_poll()):
                     diag.poll()
             node.finish()
     except canbus.BusError as err:
