@@ -46,10 +46,11 @@ static inline int64_t sb_usat(int64_t x, int bits, uint8_t *counter) {
     return x;
 }
 
-/* rshift_round: (x + 2^(n-1)) >> n, n = 0..63; x + 2^(n-1) must not pass INT64_MAX. */
+/* rshift_round: (x + 2^(n-1)) >> n, n = 0..63, for every int64 x: formed as
+ * (x >> n) + bit n-1 of x, so the rounding add cannot overflow. */
 static inline int64_t sb_rshift_round(int64_t x, int n) {
     if (n == 0) return x;
-    return sb_asr64(x + (int64_t)(UINT64_C(1) << (n - 1)), n);
+    return sb_asr64(x, n) + (int64_t)(((uint64_t)x >> (n - 1)) & 1u);
 }
 
 /* mul_q15: sat_q15((a * b + 2^14) >> 15). */
@@ -68,6 +69,22 @@ static inline int32_t sb_mul_q31(int32_t a, int32_t b, uint8_t *counter) {
 static inline int64_t sb_mul_shift(int64_t a, int64_t b, int shift, int bits,
                                    uint8_t *counter) {
     return sb_ssat(sb_rshift_round(a * b, shift), bits, counter);
+}
+
+/* mul_s64_sat: a * b saturated to int64 (counted), exact where it fits. The magnitude
+ * test is a 64-bit division here; firmware can decide most cases from two CLZ first. */
+static inline int64_t sb_mul_s64_sat(int64_t a, int64_t b, uint8_t *counter) {
+    uint64_t ua, ub, lim, p;
+    int neg;
+    if (a == 0 || b == 0) return 0;
+    neg = (a < 0) != (b < 0);
+    ua = a < 0 ? (uint64_t)0 - (uint64_t)a : (uint64_t)a;
+    ub = b < 0 ? (uint64_t)0 - (uint64_t)b : (uint64_t)b;
+    lim = neg ? UINT64_C(1) << 63 : (uint64_t)INT64_MAX;
+    if (ua > lim / ub) { sb_hit(counter); return neg ? INT64_MIN : INT64_MAX; }
+    p = ua * ub;
+    if (!neg) return (int64_t)p;
+    return p == UINT64_C(1) << 63 ? INT64_MIN : -(int64_t)p;
 }
 
 /* mac_s64: acc + a * b clipped to int64 (a, b int32, so a * b cannot overflow). */

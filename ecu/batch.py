@@ -190,12 +190,10 @@ def _damper_enabled(c, status, deb, need_complete):
 
 
 # --------------------------------------------------------------------------- window end
-# DamperEstimator._solve and ecu.core.linsolve on int64 words. Python ints never wrap, so
-# each step that could leave int64 there is either mirrored exactly (saturating shifts and
-# adds) or detected conservatively (products, running sums): then `flag[0]` is set, nothing
-# is stored, and the caller runs the streaming Python code on the same state instead.
-_LIM62 = 1 << 62
-_PROD_SAFE = 4.0e18  # < 2**62: a product whose float estimate is below fits int64 exactly
+# DamperEstimator._solve and ecu.core.linsolve on int64 words. The solve saturates every
+# product and running sum to int64, so it is mirrored exactly (`_muls`, `_subq30`, `_shs`).
+# Where a Python int could still leave int64 (a right-hand side at INT64_MIN), `flag[0]` is
+# set, nothing is stored, and the caller runs the streaming Python code on the same state.
 
 
 @njit(cache=True, inline="always")
@@ -211,17 +209,46 @@ def _rsr(x, n):
 
 
 @njit(cache=True, inline="always")
-def _mul(a, b, flag):
-    if abs(float(a) * float(b)) >= _PROD_SAFE:
-        flag[0] = 1
-        return 0
-    return a * b
+def _mag(a):
+    """|a| as uint64 (|INT64_MIN| = 2**63 fits)."""
+    if a >= 0:
+        return np.uint64(a)
+    return np.uint64(-(a + 1)) + np.uint64(1)
+
+
+_U63 = np.uint64(1 << 63)
+_U63M1 = np.uint64(S64_MAX)
 
 
 @njit(cache=True, inline="always")
-def _chk(s, flag):
-    if s > _LIM62 or s < -_LIM62:
-        flag[0] = 1
+def _muls(a, b, sat, c):
+    """fixmath.mul_s64_sat: a * b saturated to int64 (counted), exact where it fits."""
+    if a == 0 or b == 0:
+        return np.int64(0)
+    neg = (a < 0) != (b < 0)
+    ua = _mag(a)
+    ub = _mag(b)
+    lim = _U63 if neg else _U63M1
+    if ua > lim // ub:
+        _hit(sat, c)
+        return np.int64(-S64_MAX - 1) if neg else np.int64(S64_MAX)
+    p = ua * ub
+    if neg:
+        return -np.int64(p - np.uint64(1)) - np.int64(1)
+    return np.int64(p)
+
+
+@njit(cache=True, inline="always")
+def _subq30(acc, p, sat, c):
+    """linsolve._sub_q30: acc - rshift_round(p, 30), saturated to int64 (counted)."""
+    q = _rsr(p, 30)
+    if q > 0 and acc < -S64_MAX - 1 + q:
+        _hit(sat, c)
+        return np.int64(-S64_MAX - 1)
+    if q < 0 and acc > S64_MAX + q:
+        _hit(sat, c)
+        return np.int64(S64_MAX)
+    return acc - q
 
 
 @njit(cache=True)
@@ -397,12 +424,8 @@ def _solve_normal(rr, ry, ridge, sat, c, flag, th, e):
     w = np.zeros((n, n), np.int64)
     for j in range(n):
         s = a[j, j]
-        _chk(s, flag)
         for k in range(j):
-            s -= _rsr(_mul(lo[j, k], w[j, k], flag), 30)
-            _chk(s, flag)
-        if flag[0]:
-            return 0
+            s = _subq30(s, _muls(lo[j, k], w[j, k], sat, c), sat, c)
         if s < (ridge >> 1) or s <= 0:
             s = ridge if ridge > 0 else 1
         d[j] = s
@@ -411,45 +434,28 @@ def _solve_normal(rr, ry, ridge, sat, c, flag, th, e):
         z_a[j] = z
         for i in range(j + 1, n):
             t = a[i, j]
-            _chk(t, flag)
             for k in range(j):
-                t -= _rsr(_mul(lo[i, k], w[j, k], flag), 30)
-                _chk(t, flag)
-            lo[i, j] = _shs(_mul(t, rec, flag), 31 - z, sat, c)
-            if flag[0]:
-                return 0
+                t = _subq30(t, _muls(lo[i, k], w[j, k], sat, c), sat, c)
+            lo[i, j] = _shs(_muls(t, rec, sat, c), 31 - z, sat, c)
         for i in range(j + 1, n):
-            w[i, j] = _rsr(_mul(lo[i, j], d[j], flag), 30)
-        if flag[0]:
-            return 0
+            w[i, j] = _rsr(_muls(lo[i, j], d[j], sat, c), 30)
     y = np.zeros(n, np.int64)
     for i in range(n):
         t = bq[i]
-        _chk(t, flag)
         for k in range(i):
-            t -= _rsr(_mul(lo[i, k], y[k], flag), 30)
-            _chk(t, flag)
+            t = _subq30(t, _muls(lo[i, k], y[k], sat, c), sat, c)
         y[i] = t
-    if flag[0]:
-        return 0
     for i in range(n):
         yi = y[i]
         pre = 0
         while (yi >> pre) >= (1 << 32) or (yi >> pre) < -(1 << 32):
             pre += 1
-        zi = _shs(_mul(yi >> pre, rec_a[i], flag), 31 - z_a[i] - pre, sat, c)
-        th[i] = zi
-    if flag[0]:
-        return 0
+        th[i] = _shs(_muls(yi >> pre, rec_a[i], sat, c), 31 - z_a[i] - pre, sat, c)
     for i in range(n - 1, -1, -1):
         t = th[i]
-        _chk(t, flag)
         for k in range(i + 1, n):
-            t -= _rsr(_mul(lo[k, i], th[k], flag), 30)
-            _chk(t, flag)
+            t = _subq30(t, _muls(lo[k, i], th[k], sat, c), sat, c)
         th[i] = t
-    if flag[0]:
-        return 0
     return e_r
 
 

@@ -5,17 +5,12 @@ compiler under -fsanitize=undefined (no signed overflow, no bad shift on the way
 from __future__ import annotations
 
 import random
-import shutil
-import subprocess
 from pathlib import Path
 
-import pytest
-
 from ecu.core import fixmath as fm
+from tests.c_build import build_driver, needs_cc, run_driver
 
-REPO = Path(__file__).resolve().parents[1]
-CC = shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
-pytestmark = pytest.mark.skipif(CC is None, reason="no C compiler on this machine")
+pytestmark = needs_cc
 
 DRIVER = r"""
 #include <inttypes.h>
@@ -45,6 +40,9 @@ int main(void) {
         } else if (!strcmp(fn, "mul_shift")) {
             int64_t a, b; int s, bits; scanf("%" SCNd64 " %" SCNd64 " %d %d", &a, &b, &s, &bits);
             { int64_t r = sb_mul_shift(a, b, s, bits, &c); printf("%" PRId64 " %u\n", r, c); }
+        } else if (!strcmp(fn, "mul_s64_sat")) {
+            int64_t a, b; scanf("%" SCNd64 " %" SCNd64, &a, &b);
+            { int64_t r = sb_mul_s64_sat(a, b, &c); printf("%" PRId64 " %u\n", r, c); }
         } else if (!strcmp(fn, "mac_s64")) {
             int64_t acc; int32_t a, b; scanf("%" SCNd64 " %" SCNd32 " %" SCNd32, &acc, &a, &b);
             { int64_t r = sb_mac_s64(acc, a, b, &c); printf("%" PRId64 " %u\n", r, c); }
@@ -108,8 +106,9 @@ def cases(rng: random.Random) -> list[tuple[str, tuple[int, ...], tuple[int, int
         bu = rng.choice((1, 8, 16, 32, 63))
         add("usat", (x, bu), fm.usat, x, bu)
         n = rng.randint(0, 63)
-        if x + (1 << n >> 1) <= fm.S64_MAX:  # the stated range
-            add("rshift_round", (x, n), fm.rshift_round, x, n)
+        add("rshift_round", (x, n), fm.rshift_round, x, n)  # every int64, S64_MAX too
+        y = rng.choice(r64) >> rng.randint(0, 63)
+        add("mul_s64_sat", (x, y), fm.mul_s64_sat, x, y)
     for _ in range(2000):
         a, b = rng.randint(-32768, 32767), rng.randint(-32768, 32767)
         add("mul_q15", (a, b), fm.mul_q15, a, b)
@@ -126,6 +125,10 @@ def cases(rng: random.Random) -> list[tuple[str, tuple[int, ...], tuple[int, int
         add("div_sat", (a, d, f, bits), fm.div_sat, a, d, f, bits)
         add("div_sat", (a, 0, f, bits), fm.div_sat, a, 0, f, bits)
     add("mul_q31", (S32[0], S32[0]), fm.mul_q31, S32[0], S32[0])
+    for a, b in ((S64[0], -1), (S64[0], 1), (-1, S64[0]), (S64[1], -1), (3037000499, 3037000499),
+                 (3037000500, 3037000500), (-3037000500, 3037000500), (1 << 31, -(1 << 32)),
+                 ((1 << 31) + 1, -(1 << 32))):
+        add("mul_s64_sat", (a, b), fm.mul_s64_sat, a, b)
     add("mac_s64", (S64[1], S32[0], S32[0]), fm.mac_s64, S64[1], S32[0], S32[0])
     add("mac_s64", (S64[0], S32[0], S32[1]), fm.mac_s64, S64[0], S32[0], S32[1])
     u32 = [rng.randint(0, fm.U32_MAX) for _ in range(500)] + [0, 1, fm.U32_MAX] + \
@@ -153,22 +156,10 @@ def cases(rng: random.Random) -> list[tuple[str, tuple[int, ...], tuple[int, int
 
 
 def test_c_header_equals_python_fixmath(tmp_path: Path) -> None:
-    assert CC is not None
-    (tmp_path / "driver.c").write_text(DRIVER)
-    build = subprocess.run(
-        [CC, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wno-unused-result",
-         "-fsanitize=undefined", "-fno-sanitize-recover=all", "-I", str(REPO / "c"),
-         "-o", str(tmp_path / "driver"), str(tmp_path / "driver.c")],
-        capture_output=True, text=True)
-    if build.returncode != 0 and "sanitize" in build.stderr:
-        pytest.skip(f"no UBSan runtime here: {build.stderr.strip()[:200]}")
-    assert build.returncode == 0, build.stderr
+    binary = build_driver(DRIVER, tmp_path, "driver")
     todo = cases(random.Random(20261221))
     stdin = "".join(f"{name} {' '.join(map(str, args))}\n" for name, args, _ in todo)
-    run = subprocess.run([str(tmp_path / "driver")], input=stdin, capture_output=True,
-                         text=True, timeout=120)
-    assert run.returncode == 0 and not run.stderr, run.stderr[:2000]
-    lines = run.stdout.splitlines()
+    lines = run_driver(binary, stdin)
     assert len(lines) == len(todo)
     mismatches = []
     for (name, args, (want, want_count)), line in zip(todo, lines, strict=True):
@@ -178,4 +169,4 @@ def test_c_header_equals_python_fixmath(tmp_path: Path) -> None:
             mismatches.append(f"{name}{args[:6]}: C {line!r}, Python {want} {want_count}")
     assert not mismatches, f"{len(mismatches)} of {len(todo)}:\n" + "\n".join(mismatches[:10])
     names = {name for name, _, _ in todo}
-    assert len(names) == 13 and len(todo) > 8000
+    assert len(names) == 14 and len(todo) > 8000

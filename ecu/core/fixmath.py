@@ -250,6 +250,17 @@ def mul_shift(a: int, b: int, shift: int, bits: int, counter: SatCounter | None 
     return ssat(rshift_round(a * b, shift), bits, counter)
 
 
+def mul_s64_sat(a_s64: int, b_s64: int, counter: SatCounter | None = None) -> int:
+    """64 x 64 -> 64-bit multiply, saturating: ``ssat(a * b, 64)``.
+
+    Scaling and overflow: the exact product where it fits int64, else the bound with its
+    sign (counted). On an MCU: the bit lengths of ``|a|`` and ``|b|`` (two CLZ) decide all
+    but the borderline case, which a 64 x 64 -> 128 multiply (or ``|a| > MAX / |b|``)
+    settles; c/shockbench_fixmath.h ``sb_mul_s64_sat``.
+    """
+    return ssat(a_s64 * b_s64, 64, counter)
+
+
 def mac_s64(acc_s64: int, a: int, b: int, counter: SatCounter | None = None) -> int:
     """Multiply-accumulate into a 64-bit accumulator, saturating (``__SMLALD`` + check).
 

@@ -13,6 +13,7 @@ from ecu.core.fixmath import (
     SatCounter,
     clz32,
     div_sat,
+    mul_s64_sat,
     rshift_round,
     sat_s64,
     udiv_frac,
@@ -61,8 +62,13 @@ def solve_normal_q30(
     - 30)``. The matrix is normalised by powers of two to a unit-order diagonal, ``ridge_q30``
     is added to it (Tikhonov, so a regressor without excitation gives 0, not noise).
 
-    Scaling and overflow: normalised entries are < 2**31; every product is formed in 64
-    bits and every store saturates to int64 (counted in ``sat``).
+    Scaling and overflow: normalised entries are < 2**31. Every product of the
+    factorisation and the substitutions saturates to int64 (`mul_s64_sat`), and every
+    running sum saturates at each step (`_sub_q30`), all counted in ``sat``: the solve
+    never needs more than int64. A well-conditioned system stays far inside (products below
+    2**62); an ill-conditioned one, whose pivots the ridge floors, reached products of up to
+    116 bits in 68 of the full suite's ~110 000 solves before the products saturated
+    (docs/firmware.md).
     """
     # Diagonal exponents: R_ii >> 2 e_i lands in [2**28, 2**30).
     e = [0] * n
@@ -102,8 +108,7 @@ def solve_normal_q30(
         lj = lo[j]
         s = a[j][j]
         for k in range(j):
-            s -= rshift_round(lj[k] * wj[k], 30)
-        s = sat_s64(s, sat)
+            s = _sub_q30(s, mul_s64_sat(lj[k], wj[k], sat), sat)
         if s < (ridge_q30 >> 1) or s <= 0:
             s = ridge_q30 if ridge_q30 > 0 else 1
         d[j] = s
@@ -113,19 +118,18 @@ def solve_normal_q30(
             li = lo[i]
             t = a[i][j]
             for k in range(j):
-                t -= rshift_round(li[k] * wj[k], 30)
-            t = sat_s64(t, sat)
-            li[j] = shift_signed(sat_s64(t * rec, sat), 31 - z, sat)
+                t = _sub_q30(t, mul_s64_sat(li[k], wj[k], sat), sat)
+            li[j] = shift_signed(mul_s64_sat(t, rec, sat), 31 - z, sat)
         for i in range(j + 1, n):
-            w[i][j] = sat_s64(rshift_round(lo[i][j] * d[j], 30), sat)
+            w[i][j] = rshift_round(mul_s64_sat(lo[i][j], d[j], sat), 30)
     # Forward, diagonal, backward substitution.
     y = [0] * n
     for i in range(n):
         t = b_q30[i]
         li = lo[i]
         for k in range(i):
-            t -= rshift_round(li[k] * y[k], 30)
-        y[i] = sat_s64(t, sat)
+            t = _sub_q30(t, mul_s64_sat(li[k], y[k], sat), sat)
+        y[i] = t
     zq = [0] * n
     for i in range(n):
         rec, z = rz[i]
@@ -139,9 +143,14 @@ def solve_normal_q30(
     for i in range(n - 1, -1, -1):
         t = zq[i]
         for k in range(i + 1, n):
-            t -= rshift_round(lo[k][i] * th[k], 30)
-        th[i] = sat_s64(t, sat)
+            t = _sub_q30(t, mul_s64_sat(lo[k][i], th[k], sat), sat)
+        th[i] = t
     return th, e, e_r
+
+
+def _sub_q30(acc_s64: int, product_s64: int, sat: SatCounter) -> int:
+    """``acc - product * 2**-30`` (rounded), saturated to int64 (counted)."""
+    return sat_s64(acc_s64 - rshift_round(product_s64, 30), sat)
 
 
 def ratio_q16(num: int, den: int, exp2: int, sat: SatCounter) -> int:
