@@ -22,6 +22,10 @@ def fault_detection_counter(counter_s16: int, fail_threshold: int, pass_threshol
     return max(FDC_PASSED, -((-counter_s16) * -FDC_PASSED // -pass_threshold))
 
 
+def _clip(value: int, top: int) -> int:
+    return 0 if value < 0 else (top if value > top else value)
+
+
 class NodeDiagnostics:
     """Reads `dtc` (the core's DtcManager) and the node's last output; clears through both."""
 
@@ -62,9 +66,9 @@ class NodeDiagnostics:
         if out is None:
             return None
         s = out.corners[corner]
-        return (bytes((s.state & 0xFF,)) + min(s.health_q15, 0xFFFF).to_bytes(2, "big")
-                + bytes((min(s.confidence_halfpct, 0xFF),))
-                + min(s.vrel_rms_q6_mmps, 0xFFFF).to_bytes(2, "big"))
+        return (bytes((_clip(s.state, 0xFF),)) + _clip(s.health_q15, 0xFFFF).to_bytes(2, "big")
+                + bytes((_clip(s.confidence_halfpct, 0xFF),))
+                + _clip(s.vrel_rms_q6_mmps, 0xFFFF).to_bytes(2, "big"))
 
     def software_version(self) -> bytes:
         return self._version

@@ -90,7 +90,7 @@ class UdsEndpoint:
                 if request is None:
                     break
                 self.requests += 1
-                response = self.server.handle(bytes(request), functional=functional)
+                response = self._serve(bytes(request), functional)
                 if response is not None:
                     self._physical.send(response)
                     self.responses += 1
@@ -102,6 +102,15 @@ class UdsEndpoint:
         """A transfer is under way (its timers and frames need `poll` on every loop); when
         idle, `on_frame` and a poll per idle wake-up are enough (a poll costs ~10-20 us)."""
         return self._busy
+
+    def _serve(self, request: bytes, functional: bool) -> bytes | None:
+        """The server's response; a server error is warned once, counted, and answered
+        with generalReject (0x10) so the ECU keeps running."""
+        try:
+            return self.server.handle(request, functional=functional)
+        except Exception as err:  # noqa: BLE001 - a diagnostic request must not stop the ECU
+            self._error(err)
+            return bytes((0x7F, request[0], 0x10)) if request else None
 
     def wait_s(self, idle_s: float) -> float:
         """How long the receive loop may block: idle_s, or less while a multi-frame

@@ -153,3 +153,27 @@ def test_fault_detection_counter_scaling(counter: int, fail: int, passed: int,
                                          fdc: int) -> None:
     """+127 at the failed threshold, -128 at the passed one, linear between (toward 0)."""
     assert fault_detection_counter(counter, fail, passed) == fdc
+
+
+def test_a_server_error_is_answered_with_general_reject_and_counted(memory: FakeMemory,
+                                                                     clock: Clock) -> None:
+    """The endpoint (ecu/uds_transport.py) keeps the ECU running: 7F SID 10, warned once."""
+    import can
+
+    from ecu.uds_transport import REQUEST_ID, RESPONSE_ID, UdsEndpoint
+
+    def broken() -> tuple[int, ...]:
+        raise RuntimeError("event memory unreadable")
+
+    sent: list[can.Message] = []
+    warnings: list[str] = []
+    endpoint = UdsEndpoint(UdsServer(memory, clock), sent.append, warn=warnings.append)
+    memory.dtc_status = broken  # type: ignore[method-assign]
+    for request in ("03 19 01 08", "03 19 01 08", "02 3E 00"):
+        data = bytes.fromhex(request) + b"\xcc" * (8 - len(bytes.fromhex(request)))
+        endpoint.on_frame(can.Message(arbitration_id=REQUEST_ID, data=data,
+                                      is_extended_id=False))
+    assert [m.arbitration_id for m in sent] == [RESPONSE_ID] * 3
+    assert [bytes(m.data[:4]).hex(" ").upper() for m in sent] == \
+        ["03 7F 19 10", "03 7F 19 10", "02 7E 00 CC"]
+    assert endpoint.errors == {"RuntimeError": 2} and len(warnings) == 1
