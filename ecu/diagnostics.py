@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 from importlib import metadata
+from typing import Any
 
 from ecu.core.dtc import DTC_CODES, DTC_TABLE, DtcManager
 from ecu.node import EcuNode
@@ -29,9 +30,10 @@ def _clip(value: int, top: int) -> int:
 class NodeDiagnostics:
     """Reads `dtc` (the core's DtcManager) and the node's last output; clears through both."""
 
-    def __init__(self, node: EcuNode, dtc: DtcManager) -> None:
+    def __init__(self, node: EcuNode, dtc: DtcManager, estimator: Any = None) -> None:
         self.node = node
         self.dtc = dtc
+        self.estimator = estimator  # the core's DamperEstimator (load_status), if any
         try:
             version = metadata.version("shockbench")
         except metadata.PackageNotFoundError:
@@ -69,6 +71,19 @@ class NodeDiagnostics:
         return (bytes((_clip(s.state, 0xFF),)) + _clip(s.health_q15, 0xFFFF).to_bytes(2, "big")
                 + bytes((_clip(s.confidence_halfpct, 0xFF),))
                 + _clip(s.vrel_rms_q6_mmps, 0xFFFF).to_bytes(2, "big"))
+
+    def load_status(self, corner: int) -> bytes:
+        """What the corner's verdict rests on: the accelerometer load estimate (u16 kg, 0
+        before the first solve), the ride-height load the references use (u16 kg, 0 when
+        not used), the near-stop share of the time (u16, Q15) and whether the ride height
+        is trusted (u8, 0 / 1). All zero without an estimator."""
+        est = self.estimator
+        if est is None:
+            return bytes(7)
+        return (_clip(est.ms_est_kg[corner], 0xFFFF).to_bytes(2, "big")
+                + _clip(est.ride_load_kg(corner), 0xFFFF).to_bytes(2, "big")
+                + _clip(est.stop_frac_q15[corner], 0xFFFF).to_bytes(2, "big")
+                + bytes((1 if est.ride_trusted[corner] else 0,)))
 
     def software_version(self) -> bytes:
         return self._version

@@ -10,7 +10,8 @@ Services (docs/dtc.md, "Reading and clearing the DTCs over UDS"):
   operation cycles; 0xFF all), 0x0A reportSupportedDTC, 0x14 reportDTCFaultDetectionCounter
   (the DTCs whose counter, scaled to -128..+127, lies in 1..126: prefailed, not yet failed).
 - 0x14 ClearDiagnosticInformation, groupOfDTC 0xFFFFFF (all groups).
-- 0x22 ReadDataByIdentifier: ``DID_DAMPER_STATUS`` + corner (0xFD00..0xFD03) and
+- 0x22 ReadDataByIdentifier: ``DID_DAMPER_STATUS`` + corner (0xFD00..0xFD03), ``DID_LOAD``
+  + corner (0xFD10..0xFD13: what the corner's verdict rests on) and
   ``DID_SOFTWARE_VERSION`` (0xF195), several DIDs per request.
 
 Anything else gets the negative response ISO 14229-1 prescribes (0x7F, SID, NRC), checked
@@ -25,7 +26,8 @@ from dataclasses import dataclass
 from typing import Protocol
 
 __all__ = [
-    "DID_DAMPER_STATUS", "DID_SOFTWARE_VERSION", "DiagnosticTarget", "NRC", "S3_SERVER_S",
+    "DID_DAMPER_STATUS", "DID_LOAD", "DID_SOFTWARE_VERSION", "DiagnosticTarget", "NRC",
+    "S3_SERVER_S",
     "STATUS_AVAILABILITY_MASK", "UdsServer",
 ]
 
@@ -33,6 +35,7 @@ __all__ = [
 STATUS_AVAILABILITY_MASK = 0xFF
 DTC_FORMAT_ISO14229_1 = 0x01  # DTCFormatIdentifier of reportNumberOfDTCByStatusMask
 DID_DAMPER_STATUS = 0xFD00  # + corner 0..3: state, health, confidence, relative velocity rms
+DID_LOAD = 0xFD10  # + corner 0..3: load estimate, ride load, near-stop share, ride trusted
 DID_SOFTWARE_VERSION = 0xF195  # systemSupplierECUSoftwareVersionNumber (ISO 14229-1 C.1)
 CLEAR_ALL_GROUPS = 0xFFFFFF
 P2_SERVER_MS = 50  # response time the server guarantees (DiagnosticSessionControl record)
@@ -68,6 +71,7 @@ class DiagnosticTarget(Protocol):
     def fault_detection_counter(self, index: int) -> int: ...
     def clear_dtcs(self) -> None: ...
     def damper_status(self, corner: int) -> bytes | None: ...
+    def load_status(self, corner: int) -> bytes: ...
     def software_version(self) -> bytes: ...
 
 
@@ -204,6 +208,8 @@ class UdsServer:
     def _did(self, did: int) -> bytes:
         if did == DID_SOFTWARE_VERSION:
             return self.target.software_version()
+        if 0 <= did - DID_LOAD < 4:
+            return self.target.load_status(did - DID_LOAD)
         corner = did - DID_DAMPER_STATUS
         if 0 <= corner < 4:
             data = self.target.damper_status(corner)

@@ -38,6 +38,9 @@ class FakeMemory:
     def damper_status(self, corner: int) -> bytes | None:
         return bytes((2, 0x73, 0x33, 200, 0x01, 0x40)) if self.ready else None
 
+    def load_status(self, corner: int) -> bytes:
+        return bytes((0x02, 0x44 + corner, 0x02, 0x40, 0x10, 0x00, 1))
+
     def software_version(self) -> bytes:
         return b"v1"
 
@@ -100,6 +103,8 @@ def test_read_data_by_identifier(server: UdsServer, memory: FakeMemory) -> None:
     assert ask(server, "22 FD 00") == "62 FD 00 02 73 33 C8 01 40"
     assert ask(server, "22 F1 95 FD 03") == "62 F1 95 76 31 FD 03 02 73 33 C8 01 40"
     assert ask(server, "22 FD 04") == "7F 22 31"
+    assert ask(server, "22 FD 13") == "62 FD 13 02 47 02 40 10 00 01"  # 583 kg, 576 kg, 1/8
+    assert ask(server, "22 FD 14") == "7F 22 31"
     assert ask(server, "22 FD") == "7F 22 13"
     memory.ready = False  # no sample processed yet
     assert ask(server, "22 FD 00") == "7F 22 22"

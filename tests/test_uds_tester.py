@@ -63,7 +63,8 @@ class EcuOnBus:
         confirm_fl_damper(self.core.dtc)
         out = self.core.step(CoreInput(1, rest, rest, (True,) * 4, -1))  # as the node saw it
         self.node.last_output, self.node.last_dtc_status = out, tuple(out.dtc_status)
-        server = UdsServer(NodeDiagnostics(self.node, self.core.dtc), time.monotonic)
+        server = UdsServer(NodeDiagnostics(self.node, self.core.dtc, self.core.estimator),
+                           time.monotonic)
         self.endpoint = UdsEndpoint(server, self.bus.send)
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._loop, daemon=True)
@@ -126,6 +127,12 @@ def test_read_confirmed_dtc_counters_status_then_clear(ecu_and_tester_bus, liste
         assert (s.state, s.health_q15, s.confidence_halfpct, s.vrel_rms_q6_mmps) == \
             (out.state, out.health_q15, out.confidence_halfpct, out.vrel_rms_q6_mmps)
         assert t.software_version().startswith("shockbench ")
+        est = ecu.core.estimator
+        est.ms_est_kg[2] = 512  # as a solve would leave them
+        est.stop_frac_q15[2] = 4096
+        load = t.corner_load(2)
+        assert (load.load_estimate_kg, load.ride_load_kg, load.near_stop_q15) == (512, 0, 4096)
+        assert load.ride_trusted == int(est.ride_trusted[2])
         t.clear()
         assert t.dtcs(0xFF - CLEARED) == []
         assert t.count(0x08) == 0

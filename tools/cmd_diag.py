@@ -8,7 +8,8 @@
 this cycle, pending, confirmed or since the last clear), or every supported DTC with
 --all; --counters adds each one's failed / passed / aging operation cycles. `clear` is
 ClearDiagnosticInformation for all groups. `status` reads each corner's damper state,
-health and confidence and the ECU's software version. Exit 1 when the ECU does not answer
+health and confidence, what its verdict rests on (the load estimate, the ride-height load,
+the time near the bumpstop) and the ECU's software version. Exit 1 when the ECU does not answer
 or refuses (the negative response code is named).
 """
 
@@ -131,10 +132,15 @@ def _status(t: Any, args: argparse.Namespace) -> dict[str, Any]:
     corners = {}
     for c, name in enumerate(CORNERS):
         s = t.corner_status(c)
+        load = t.corner_load(c)
         corners[name] = {"state": names.get(s.state, str(s.state)),
                          "health": round(s.health_q15 / 32768, 4),
                          "confidence": s.confidence_halfpct / 200,
-                         "vrel_rms_mmps": round(s.vrel_rms_q6_mmps / 64, 2)}
+                         "vrel_rms_mmps": round(s.vrel_rms_q6_mmps / 64, 2),
+                         "load_estimate_kg": load.load_estimate_kg or None,
+                         "ride_load_kg": load.ride_load_kg or None,
+                         "near_stop": round(load.near_stop_q15 / 32768, 4),
+                         "ride_trusted": bool(load.ride_trusted)}
     return {"software_version": t.software_version(), "corners": corners}
 
 
@@ -147,8 +153,12 @@ def _text(action: str, result: dict[str, Any]) -> str:
     if action == "status":
         lines = [result["software_version"]]
         for name, s in result["corners"].items():
+            ride = (f"{s['ride_load_kg']} kg" if s["ride_load_kg"] else
+                    "not used" if s["ride_trusted"] else "not trusted")
             lines.append(f"{name}: {s['state']:<16} health {s['health']:.3f}  confidence "
-                         f"{s['confidence']:.0%}  vrel rms {s['vrel_rms_mmps']:.1f} mm/s")
+                         f"{s['confidence']:.0%}  vrel rms {s['vrel_rms_mmps']:.1f} mm/s  "
+                         f"load {s['load_estimate_kg'] or '-'} kg (ride: {ride})  "
+                         f"near stop {s['near_stop']:.0%}")
         return "\n".join(lines)
     rows = result["dtcs"]
     if not rows:

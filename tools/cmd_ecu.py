@@ -150,7 +150,7 @@ def build_uds(node: EcuNode, core: Any, send: Any, args: argparse.Namespace) -> 
     from ecu.uds_server import UdsServer
     from ecu.uds_transport import UdsEndpoint
 
-    server = UdsServer(NodeDiagnostics(node, core.dtc), time.monotonic)
+    server = UdsServer(NodeDiagnostics(node, core.dtc, core.estimator), time.monotonic)
     return UdsEndpoint(server, send, args.uds_request_id, args.uds_response_id, FUNCTIONAL_ID,
                        warn=node.warn)
 

@@ -16,11 +16,11 @@ from udsoncan.client import Client
 from udsoncan.connections import PythonIsoTpConnection
 
 from ecu.core.dtc import DTC_TABLE
-from ecu.uds_server import DID_DAMPER_STATUS, DID_SOFTWARE_VERSION, EXT_RECORDS
+from ecu.uds_server import DID_DAMPER_STATUS, DID_LOAD, DID_SOFTWARE_VERSION, EXT_RECORDS
 from ecu.uds_transport import REQUEST_ID, RESPONSE_ID, isotp_params
 from tools.dashboard.dtc import dtc_text, status_bits
 
-__all__ = ["CornerStatus", "DtcRecord", "Tester", "connect"]
+__all__ = ["CornerLoad", "CornerStatus", "DtcRecord", "Tester", "connect"]
 
 _KIND_BY_CODE = {e.code: (e.kind.name.lower(), e.corner) for e in DTC_TABLE}
 
@@ -63,6 +63,14 @@ class CornerStatus:
     vrel_rms_q6_mmps: int
 
 
+@dataclass(frozen=True)
+class CornerLoad:
+    load_estimate_kg: int  # from the accelerometers' spring term; 0 before the first solve
+    ride_load_kg: int  # from the ride height, where the references use it; else 0
+    near_stop_q15: int  # share of the time near the bumpstop
+    ride_trusted: int  # the ride-height monitor trusts the sensor (1) or not (0)
+
+
 class Tester:
     """The services `shockbench diag` uses; udsoncan raises on timeouts and negative
     responses."""
@@ -103,6 +111,11 @@ class Tester:
         assert response is not None
         return CornerStatus(*response.service_data.values[DID_DAMPER_STATUS + corner])
 
+    def corner_load(self, corner: int) -> CornerLoad:
+        response = self.client.read_data_by_identifier(DID_LOAD + corner)
+        assert response is not None
+        return CornerLoad(*response.service_data.values[DID_LOAD + corner])
+
     def software_version(self) -> str:
         response = self.client.read_data_by_identifier(DID_SOFTWARE_VERSION)
         assert response is not None
@@ -118,6 +131,7 @@ def connect(bus: can.BusABC, request_id: int = REQUEST_ID, response_id: int = RE
     config["p2_timeout"] = timeout_s
     config["data_identifiers"] = {
         **{DID_DAMPER_STATUS + c: ">BHBH" for c in range(4)},
+        **{DID_LOAD + c: ">HHHB" for c in range(4)},
         DID_SOFTWARE_VERSION: _Remaining(),
     }
     address = isotp.Address(isotp.AddressingMode.Normal_11bits, txid=request_id, rxid=response_id)
