@@ -120,8 +120,9 @@ def test_read_confirmed_dtc_counters_status_then_clear(ecu_and_tester_bus, liste
         full = t.with_counters(records[0])
         assert (full.failed_cycles, full.passed_cycles, full.aging_cycles) == (1, 0, 0)
         # reportSupportedDTC: 44 DTCs, 179 bytes, a multi-frame response with flow control
-        supported = t.client.get_supported_dtc().service_data.dtcs
-        assert tuple(d.id for d in supported) == DTC_CODES and len(DTC_CODES) == 44
+        supported = t.supported()
+        assert tuple(r.code for r in supported) == DTC_CODES and len(DTC_CODES) == 44
+        assert tuple(r.status for r in supported) == ecu.core.dtc.status_bytes()
         s = t.corner_status(0)
         out = ecu.node.last_output.corners[0]
         assert (s.state, s.health_q15, s.confidence_halfpct, s.vrel_rms_q6_mmps) == \

@@ -96,22 +96,10 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _dtcs(t: Any, args: argparse.Namespace) -> dict[str, Any]:
-    records = t.dtcs(0xFF) if args.all else t.dtcs(args.mask)
-    if args.all:
-        from ecu.core.dtc import DTC_CODES
-
-        present = {r.code for r in records}
-        records += [r for r in _supported(t) if r.code not in present and r.code in DTC_CODES]
+    records = t.supported() if args.all else t.dtcs(args.mask)
     if args.counters:
         records = [t.with_counters(r) for r in records]
     return {"mask": None if args.all else args.mask, "dtcs": [r.as_dict() for r in records]}
-
-
-def _supported(t: Any) -> list[Any]:
-    from tools.diag_client import DtcRecord
-
-    response = t.client.get_supported_dtc()
-    return [DtcRecord(d.id, d.status.get_byte_as_int()) for d in response.service_data.dtcs]
 
 
 def _clear(t: Any, args: argparse.Namespace) -> dict[str, Any]:

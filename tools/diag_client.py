@@ -85,6 +85,13 @@ class Tester:
         return [DtcRecord(d.id, d.status.get_byte_as_int())
                 for d in response.service_data.dtcs]
 
+    def supported(self) -> list[DtcRecord]:
+        """Every DTC the ECU supports, with its status (0x19 0x0A)."""
+        response = self.client.get_supported_dtc()
+        assert response is not None
+        return [DtcRecord(d.id, d.status.get_byte_as_int())
+                for d in response.service_data.dtcs]
+
     def with_counters(self, record: DtcRecord) -> DtcRecord:
         """record plus its operation-cycle counters (0x19 0x06, every record)."""
         response = self.client.get_dtc_extended_data_by_dtc_number(record.code, 0xFF,
