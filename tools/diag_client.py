@@ -131,7 +131,7 @@ class Tester:
 
 @contextmanager
 def connect(bus: can.BusABC, request_id: int = REQUEST_ID, response_id: int = RESPONSE_ID,
-           timeout_s: float = 2.0) -> Iterator[Tester]:
+            timeout_s: float = 2.0) -> Iterator[Tester]:
     """A connected `Tester` on `bus` (its own ISO-TP stack thread, stopped on exit)."""
     config = dict(udsoncan.configs.default_client_config)
     config["request_timeout"] = timeout_s
