@@ -41,6 +41,13 @@ class Decoded(NamedTuple):
 
 
 @cache
+def damper_state_names() -> dict[int, str]:
+    """The DBC's names of the DAMPER_STATUS STATE values (0 "INIT" ... 7 "NO_VERDICT_LOAD")."""
+    choices = message("DAMPER_STATUS_FL").get_signal_by_name("STATE").choices
+    return {int(k): str(v) for k, v in (choices or {}).items()}
+
+
+@cache
 def message(name: str) -> DbcMessage:
     """The DBC message `name` (KeyError names it if unknown)."""
     try:

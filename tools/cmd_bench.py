@@ -117,8 +117,7 @@ class BusListener(can.Listener):
         self.error = str(exc) or type(exc).__name__
 
     def summary(self) -> dict[str, Any]:
-        choices = codec.message("DAMPER_STATUS_FL").get_signal_by_name("STATE").choices
-        state_names: dict[int, Any] = dict(choices or {})
+        state_names = codec.damper_state_names()
         damper_codes = _damper_dtc_codes()
         with self.lock:
             by_code = {code: status for code, status in self.dtcs.values()}

@@ -107,16 +107,10 @@ def _clear(t: Any, args: argparse.Namespace) -> dict[str, Any]:
     return {"cleared": True, "remaining": t.count(DEFAULT_MASK)}
 
 
-def _state_names() -> dict[int, str]:
-    """The DBC's names of the DAMPER_STATUS STATE values."""
+def _status(t: Any, args: argparse.Namespace) -> dict[str, Any]:
     from dbc import codec
 
-    choices = codec.message("DAMPER_STATUS_FL").get_signal_by_name("STATE").choices
-    return {int(k): str(v) for k, v in (choices or {}).items()}
-
-
-def _status(t: Any, args: argparse.Namespace) -> dict[str, Any]:
-    names = _state_names()
+    names = codec.damper_state_names()
     corners = {}
     for c, name in enumerate(CORNERS):
         s = t.corner_status(c)

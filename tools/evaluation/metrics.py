@@ -17,10 +17,7 @@ import numpy as np
 
 from dbc import CORNERS, codec
 
-STATE_NAMES: dict[int, str] = {
-    int(k): str(v) for k, v in (
-        codec.message("DAMPER_STATUS_FL").get_signal_by_name("STATE").choices or {}).items()
-}
+STATE_NAMES: dict[int, str] = codec.damper_state_names()
 VALID_STATES = frozenset(k for k, v in STATE_NAMES.items() if v in ("OK", "WORN"))
 HEALTHY_MIN = 0.9  # true health >= this: a service-damper DTC is false
 WORN_MAX = 0.75  # true health <= this: must be detected

@@ -26,6 +26,7 @@ from typing import Any
 import can
 
 from dbc import CORNERS, accel_sample_rate_hz, codec, load_database
+from ecu import io
 from ecu.node import EcuNode
 from tools.replay.logread import ReadStats, read_log
 
@@ -33,12 +34,8 @@ STATUS_IDS: dict[int, int] = {
     codec.message(f"DAMPER_STATUS_{c}").frame_id: i for i, c in enumerate(CORNERS)
 }
 DTC_ID = codec.message("DTC_REPORT").frame_id
-OUTPUT_IDS = frozenset((*STATUS_IDS, DTC_ID))
-STATE_NAMES: dict[int, str] = {
-    int(k): str(v)
-    for k, v in (codec.message("DAMPER_STATUS_FL").get_signal_by_name("STATE").choices or {}
-                 ).items()
-}
+OUTPUT_IDS = io.TX_IDS  # DAMPER_STATUS_<C> and DTC_REPORT
+STATE_NAMES: dict[int, str] = codec.damper_state_names()
 VALID_ESTIMATE_STATES = frozenset(k for k, v in STATE_NAMES.items() if v in ("OK", "WORN"))
 CDTC = 0x08  # ISO 14229-1 confirmedDTC status bit
 HEALTH_ONE_Q15 = 1 << 15
