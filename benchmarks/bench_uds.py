@@ -75,11 +75,7 @@ def in_process(n: int) -> None:
 
     def loop() -> None:  # tools/cmd_ecu.py's receive loop, UDS part
         while not stop.is_set():
-            msg = ecu_bus.recv(endpoint.wait_s(0.05))
-            if msg is not None and endpoint.accepts(msg):
-                endpoint.on_frame(msg)
-            elif msg is None or endpoint.needs_poll():
-                endpoint.poll()
+            endpoint.take(ecu_bus.recv(endpoint.wait_s(0.05)))
 
     thread = threading.Thread(target=loop, daemon=True)
     thread.start()

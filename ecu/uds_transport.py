@@ -18,12 +18,27 @@ import isotp
 from ecu.uds_server import UdsServer
 
 __all__ = ["FUNCTIONAL_ID", "PADDING", "REQUEST_ID", "RESPONSE_ID", "UdsEndpoint",
-           "isotp_params"]
+           "check_ids", "isotp_params"]
 
 REQUEST_ID = 0x7A2  # physical request to this ECU (manufacturer range, not OBD's 0x7E0..)
 RESPONSE_ID = 0x7AA  # its responses (request + 8, as OBD pairs them)
 FUNCTIONAL_ID = 0x7DF  # functional request to all ECUs (ISO 15765-4)
 PADDING = 0xCC
+
+
+def check_ids(request_id: int, response_id: int, functional_id: int | None) -> None:
+    """ValueError unless the ids are 11-bit and differ from each other."""
+    for name, value in (("request", request_id), ("response", response_id),
+                        ("functional", functional_id)):
+        if value is not None and not 0 <= value <= 0x7FF:
+            raise ValueError(f"UDS {name} id {value:#x} is not an 11-bit CAN id")
+    ids = [i for i in (request_id, response_id, functional_id) if i is not None]
+    if len(set(ids)) != len(ids):
+        raise ValueError(f"UDS request id {request_id:#x}, response id {response_id:#x} and "
+                         f"functional id {functional_id:#x} must differ"
+                         if functional_id is not None else
+                         f"UDS request id {request_id:#x} and response id {response_id:#x} "
+                         "must differ")
 
 
 def isotp_params() -> dict[str, object]:
@@ -39,13 +54,7 @@ class UdsEndpoint:
                  request_id: int = REQUEST_ID, response_id: int = RESPONSE_ID,
                  functional_id: int | None = FUNCTIONAL_ID,
                  warn: Callable[[str], None] | None = None) -> None:
-        for name, value in (("request", request_id), ("response", response_id),
-                            ("functional", functional_id)):
-            if value is not None and not 0 <= value <= 0x7FF:
-                raise ValueError(f"UDS {name} id {value:#x} is not an 11-bit CAN id")
-        if len({request_id, response_id, functional_id} - {None}) != \
-                3 - (functional_id is None):
-            raise ValueError("UDS request, response and functional ids must differ")
+        check_ids(request_id, response_id, functional_id)
         self.server = server
         self.send = send
         self.warn = warn or (lambda text: None)
@@ -98,10 +107,17 @@ class UdsEndpoint:
         self._busy = (self._physical.transmitting() or self._physical.is_rx_active()
                       or (self._functional is not None and self._functional.is_rx_active()))
 
-    def needs_poll(self) -> bool:
-        """A transfer is under way (its timers and frames need `poll` on every loop); when
-        idle, `on_frame` and a poll per idle wake-up are enough (a poll costs ~10-20 us)."""
-        return self._busy
+    def take(self, msg: can.Message | None) -> bool:
+        """One pass of the owner's receive loop: serve `msg` if it is for this server
+        (True: consumed), else poll if the loop woke idle (msg None) or a transfer runs
+        (its timers and frames need it on every pass; when idle, not on every sensor frame:
+        a poll costs 12-16 us)."""
+        if msg is not None and self.accepts(msg):
+            self.on_frame(msg)
+            return True
+        if msg is None or self._busy:
+            self.poll()
+        return False
 
     def _serve(self, request: bytes, functional: bool) -> bytes | None:
         """The server's response; a server error is warned once, counted, and answered

@@ -71,11 +71,7 @@ class EcuOnBus:
 
     def _loop(self) -> None:
         while not self._stop.is_set():
-            msg = self.bus.recv(self.endpoint.wait_s(0.02))
-            if msg is not None and self.endpoint.accepts(msg):
-                self.endpoint.on_frame(msg)
-            elif msg is None or self.endpoint.needs_poll():  # as tools/cmd_ecu.py does
-                self.endpoint.poll()
+            self.endpoint.take(self.bus.recv(self.endpoint.wait_s(0.02)))
 
     def __enter__(self) -> EcuOnBus:
         self._thread.start()

@@ -21,7 +21,7 @@ from dbc import CORNERS
 from dbc import bus as canbus
 from ecu import io
 from ecu.node import EcuNode
-from ecu.uds_transport import FUNCTIONAL_ID, REQUEST_ID, RESPONSE_ID
+from ecu.uds_transport import FUNCTIONAL_ID, REQUEST_ID, RESPONSE_ID, check_ids
 from tools.cli import CliError
 from tools.signals import stop_on_signals
 
@@ -171,10 +171,11 @@ def run(args: argparse.Namespace) -> int:
             raise CliError(f"DTC store {path}: {err}") from None
     core = build_core(args, snapshot)
     uds_ids = () if args.no_uds else (args.uds_request_id, FUNCTIONAL_ID)
-    if not args.no_uds and len({args.uds_request_id, args.uds_response_id, FUNCTIONAL_ID}) < 3:
-        raise CliError(f"--uds-request-id {args.uds_request_id:#x} and --uds-response-id "
-                       f"{args.uds_response_id:#x} must differ from each other and from the "
-                       f"functional id {FUNCTIONAL_ID:#x}")
+    if not args.no_uds:
+        try:
+            check_ids(args.uds_request_id, args.uds_response_id, FUNCTIONAL_ID)
+        except ValueError as err:
+            raise CliError(f"--uds-request-id / --uds-response-id: {err}") from None
     clash = [] if args.no_uds else \
         sorted((set(uds_ids) | {args.uds_response_id}) & (io.RX_IDS | io.TX_IDS))
     if clash:
@@ -192,15 +193,13 @@ def run(args: argparse.Namespace) -> int:
             last_rx = time.monotonic()
             while not stop.is_set():
                 msg = bus.recv(diag.wait_s(0.05) if diag is not None else 0.05)
-                if msg is not None and diag is not None and diag.accepts(msg):
-                    diag.on_frame(msg)
-                elif msg is not None:
+                if diag is not None and diag.take(msg):
+                    continue
+                if msg is not None:
                     node.on_frame(msg)
                     last_rx = time.monotonic()
                 elif time.monotonic() - last_rx > IDLE_FLUSH_S:
                     node.on_idle()
-                if diag is not None and (msg is None or diag.needs_poll()):
-                    diag.poll()
             node.finish()
     except canbus.BusError as err:
         print(f"shockbench ecu: error: {err}", file=sys.stderr)
