@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import shutil
 import subprocess
 from pathlib import Path
 
@@ -13,11 +12,8 @@ import pytest
 
 from ecu.calibration_c import calibration_to_c_header
 from ecu.calibration_io import DEFAULT_CALIBRATION_PATH, load_calibration
+from tests.c_build import REPO, build_driver, needs_cc, run_driver
 from tools.cmd_bench import SHOCKBENCH_CMD
-
-REPO = Path(__file__).resolve().parents[1]
-CC = shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
-needs_cc = pytest.mark.skipif(CC is None, reason="no C compiler on this machine")
 
 
 def _compile_and_dump(header: str, names_lengths: dict[str, int | None], tmp: Path) -> dict:
@@ -34,15 +30,9 @@ def _compile_and_dump(header: str, names_lengths: dict[str, int | None], tmp: Pa
                          f'printf(i ? ",%ld" : "%ld", (long)c->{name}[i]);')
             lines.append('    printf("\\n");')
     lines += ["    return 0;", "}", ""]
-    (tmp / "dump.c").write_text("\n".join(lines))
-    assert CC is not None
-    build = subprocess.run([CC, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic",
-                            "-o", str(tmp / "dump"), str(tmp / "dump.c")],
-                           capture_output=True, text=True, cwd=tmp)
-    assert build.returncode == 0, build.stderr
-    out = subprocess.run([str(tmp / "dump")], capture_output=True, text=True, check=True)
+    binary = build_driver("\n".join(lines), tmp, "dump")
     dumped: dict = {}
-    for line in out.stdout.splitlines():
+    for line in run_driver(binary, ""):
         name, _, text = line.partition("=")
         values = [int(x) for x in text.split(",")]
         dumped[name] = values if names_lengths[name] is not None else values[0]

@@ -13,6 +13,7 @@ import io
 import os
 import signal
 import sys
+from collections.abc import Callable
 from types import ModuleType
 
 # subcommand name -> module under tools/
@@ -36,6 +37,22 @@ SUBCOMMANDS: dict[str, str] = {
 
 class CliError(Exception):
     """A bad argument or input: printed as one line, exit code 2."""
+
+
+def int_in_range(what: str, lo: int, hi: int, example: str) -> Callable[[str], int]:
+    """An argparse type: decimal or 0x-hex text to an int in lo..hi, else a message naming
+    `what`, e.g. int_in_range("an 11-bit CAN id", 0, 0x7FF, "0x7A2")."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text, 0)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not {what} (e.g. {example})") from None
+        if not lo <= value <= hi:
+            raise argparse.ArgumentTypeError(f"{text} is not {what} ({lo:#x}..{hi:#x})")
+        return value
+
+    return parse
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -29,6 +29,7 @@ from dbc import CORNERS, codec
 from dbc import bus as canbus
 from tools.cli import CliError
 from tools.cmd_simulate import add_scenario_arguments, scenario_from_args
+from tools.dashboard.dtc import dtc_text
 from tools.signals import stop_on_signals
 
 QUIET_S = 1.5  # ECU output silent this long after the plant ended: the run is over
@@ -131,7 +132,7 @@ class BusListener(can.Listener):
                     "confidence_pct": view.confidence_halfpct / 2 if view else None,
                     "service_damper": bool(status is not None and status & CONFIRMED_DTC),
                 }
-            failed = [{"index": i, "dtc": format_dtc(code), "status": status}
+            failed = [{"index": i, "dtc": dtc_text(code), "status": status}
                       for i, (code, status) in sorted(self.dtcs.items()) if status & 0x09]
             return {"corners": corners, "amber_lamp": self.amber_lamp, "dtcs_failed": failed,
                     "dtc_total": self.dtc_total, "ecu_frames": self.frames}
@@ -145,12 +146,6 @@ def _damper_dtc_codes() -> tuple[int, ...] | None:
         return None
     return tuple(dtc_code(DtcKind.DAMPER, i) for i in range(len(CORNERS)))
 
-
-def format_dtc(code: int) -> str:
-    """ISO 14229-1 3-byte DTC as SAE J2012 text, e.g. C1A00-92."""
-    from tools.dashboard.dtc import dtc_text
-
-    return dtc_text(code)
 
 
 # ---- children ---------------------------------------------------------------------------
@@ -388,7 +383,7 @@ def _read_dtcs_over_uds(args: argparse.Namespace) -> dict[str, Any]:
         return {"error": f"{type(err).__name__}: {err}"}
     finally:
         canbus.shutdown_quietly(bus)
-    return {"dtcs_failed": [{"dtc": format_dtc(r.code), "status": r.status} for r in records]}
+    return {"dtcs_failed": [{"dtc": dtc_text(r.code), "status": r.status} for r in records]}
 
 
 def format_summary(summary: dict[str, Any]) -> str:

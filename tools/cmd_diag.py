@@ -24,7 +24,7 @@ import udsoncan.exceptions
 
 from dbc import CORNERS
 from dbc import bus as canbus
-from tools.cli import CliError
+from tools.cli import CliError, int_in_range
 from tools.cmd_ecu import add_uds_id_arguments
 
 DEFAULT_MASK = 0x2F  # TF | TFTOC | PDTC | CDTC | TFSLC
@@ -50,14 +50,7 @@ def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
     return parser
 
 
-def _mask(text: str) -> int:
-    try:
-        value = int(text, 0)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a status mask (e.g. 0x08)") from None
-    if not 0 <= value <= 0xFF:
-        raise argparse.ArgumentTypeError(f"status mask {text} is not one byte")
-    return value
+_mask = int_in_range("a one-byte status mask", 0, 0xFF, "0x08")  # argparse type
 
 
 def run(args: argparse.Namespace) -> int:

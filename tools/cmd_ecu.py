@@ -22,7 +22,7 @@ from dbc import bus as canbus
 from ecu import io
 from ecu.node import EcuNode
 from ecu.uds_transport import FUNCTIONAL_ID, REQUEST_ID, RESPONSE_ID, check_ids
-from tools.cli import CliError
+from tools.cli import CliError, int_in_range
 from tools.signals import stop_on_signals
 
 IDLE_FLUSH_S = 0.2  # no frame for this long: release the pending ticks
@@ -39,15 +39,7 @@ def rx_filters(uds_ids: tuple[int, ...]) -> list[dict[str, Any]]:
     return RX_FILTERS + [{"can_id": i, "can_mask": 0x7FF, "extended": False} for i in uds_ids]
 
 
-def can_id(text: str) -> int:
-    """An 11-bit CAN id from decimal or 0x hex text (argparse type)."""
-    try:
-        value = int(text, 0)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a CAN id (e.g. 0x7A2)") from None
-    if not 0 <= value <= 0x7FF:
-        raise argparse.ArgumentTypeError(f"{text} is not an 11-bit CAN id (0..0x7FF)")
-    return value
+can_id = int_in_range("an 11-bit CAN id", 0, 0x7FF, "0x7A2")  # argparse type
 
 
 def add_uds_id_arguments(parser: argparse.ArgumentParser) -> None:

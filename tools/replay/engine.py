@@ -28,6 +28,7 @@ import can
 from dbc import CORNERS, accel_sample_rate_hz, codec, load_database
 from ecu import io
 from ecu.node import EcuNode
+from tools.dashboard.dtc import dtc_text
 from tools.replay.logread import ReadStats, read_log
 
 STATUS_IDS: dict[int, int] = {
@@ -61,11 +62,7 @@ def _idle_flush_s() -> float:
     return float(IDLE_FLUSH_S)
 
 
-def dtc_name(code: int) -> str:
-    """SAE J2012 text of a 3-byte ISO 14229 DTC, e.g. 0x5A0092 -> 'C1A00-92'."""
-    from tools.dashboard.dtc import dtc_text
-
-    return dtc_text(code)
+dtc_name = dtc_text  # SAE J2012 text of a 3-byte ISO 14229 DTC: 0x5A0092 -> 'C1A00-92'
 
 
 def damper_dtc_code(corner: int) -> int:
