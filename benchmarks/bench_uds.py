@@ -69,7 +69,7 @@ def in_process(n: int) -> None:
     node = EcuNode(core, ecu_bus.send)
     rest = (2048,) * 4
     node.last_output = core.step(CoreInput(0, rest, rest, (True,) * 4, -1))
-    endpoint = UdsEndpoint(UdsServer(NodeDiagnostics(node, core.dtc), time.monotonic),
+    endpoint = UdsEndpoint(UdsServer(NodeDiagnostics(node, core), time.monotonic),
                            ecu_bus.send)
     stop = threading.Event()
 

@@ -1346,9 +1346,10 @@ class BatchEcu:
         return ecu
 
     def dtc_snapshot(self) -> tuple[int, ...]:
-        """`EcuCore.dtc_snapshot` of the current state."""
+        """`EcuCore.dtc_snapshot` of the current state. The batch form captures no freeze
+        frames (they serve the UDS tester, not the evaluation): its records stay empty."""
         self._dtc_to_manager()
-        return self.core.dtc.snapshot()
+        return self.core.dtc_snapshot()
 
     # -- shared streaming code on the batch state ----------------------------------------
     def _dtc_from_manager(self, m: DtcManager) -> None:
@@ -1362,7 +1363,7 @@ class BatchEcu:
     def start_operation_cycle(self) -> None:
         """`EcuCore.start_operation_cycle`, by the streaming DtcManager on this state."""
         self._dtc_to_manager()
-        self.core.dtc.start_operation_cycle()
+        self.core.start_operation_cycle()
         self._dtc_from_manager(self.core.dtc)
 
     def _dtc_to_manager(self) -> None:

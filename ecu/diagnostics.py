@@ -1,15 +1,18 @@
-"""The ECU node's event memory and latest damper status as its UDS server sees them
-(`ecu.uds_server.DiagnosticTarget`)."""
+"""The ECU node's event memory, freeze frames and latest damper status as its UDS server
+sees them (`ecu.uds_server.DiagnosticTarget`), in the byte layouts of docs/dtc.md."""
 
 from __future__ import annotations
 
 from importlib import metadata
 from typing import Any
 
-from ecu.core.dtc import DTC_CODES, DTC_TABLE, DtcManager
+from ecu.core.dtc import DTC_CODES, DTC_TABLE
+from ecu.core.freeze_frame import SnapshotRecord
 from ecu.node import EcuNode
+from ecu.uds_server import DID_DAMPER_STATUS, DID_LOAD, DID_SNAPSHOT_SENSORS, DID_SNAPSHOT_TIME
 
-__all__ = ["NodeDiagnostics", "fault_detection_counter"]
+__all__ = ["NodeDiagnostics", "damper_status_bytes", "fault_detection_counter",
+           "load_status_bytes", "snapshot_record_data"]
 
 FDC_FAILED = 127  # ISO 14229-1 DTCFaultDetectionCounter at the failed threshold
 FDC_PASSED = -128  # ... at the passed threshold
@@ -27,13 +30,53 @@ def _clip(value: int, top: int) -> int:
     return 0 if value < 0 else (top if value > top else value)
 
 
-class NodeDiagnostics:
-    """Reads `dtc` (the core's DtcManager) and the node's last output; clears through both."""
+def damper_status_bytes(state: int, health_q15: int, confidence_halfpct: int,
+                        vrel_rms_q6_mmps: int) -> bytes:
+    """DID 0xFD0c: state (u8), health (u16, Q15), confidence (u8, 0.5 %), relative-velocity
+    rms (u16, 1/64 mm/s); each clipped to its field."""
+    return (bytes((_clip(state, 0xFF),)) + _clip(health_q15, 0xFFFF).to_bytes(2, "big")
+            + bytes((_clip(confidence_halfpct, 0xFF),))
+            + _clip(vrel_rms_q6_mmps, 0xFFFF).to_bytes(2, "big"))
 
-    def __init__(self, node: EcuNode, dtc: DtcManager, estimator: Any = None) -> None:
+
+def load_status_bytes(load_kg: int, ride_load_kg: int, near_stop_q15: int,
+                      ride_trusted: bool) -> bytes:
+    """DID 0xFD1c: load estimate (u16 kg), ride-height load (u16 kg), near-stop share (u16,
+    Q15), ride height trusted (u8, 0 / 1)."""
+    return (_clip(load_kg, 0xFFFF).to_bytes(2, "big")
+            + _clip(ride_load_kg, 0xFFFF).to_bytes(2, "big")
+            + _clip(near_stop_q15, 0xFFFF).to_bytes(2, "big") + bytes((1 if ride_trusted else 0,)))
+
+
+def snapshot_record_data(record: SnapshotRecord, corner: int) -> list[tuple[int, bytes]]:
+    """A freeze frame as (DID, data) pairs: DID_SNAPSHOT_TIME (operation cycles since the
+    clear u16, ticks into that cycle u32, vehicle speed u16 1/128 km/h with 0xFFFF unknown),
+    the corner's damper status and load DIDs as they read then, and DID_SNAPSHOT_SENSORS +
+    corner (body and wheel counts, ride-height raw; s16 each)."""
+    speed = 0xFFFF if record.speed_q9_7 < 0 else record.speed_q9_7
+    time = (record.cycle_u16.to_bytes(2, "big") + record.tick_u32.to_bytes(4, "big")
+            + speed.to_bytes(2, "big"))
+    sensors = b"".join(v.to_bytes(2, "big", signed=True)
+                       for v in (record.body_q4_11, record.wheel_q4_11, record.ride_s12))
+    return [(DID_SNAPSHOT_TIME, time),
+            (DID_DAMPER_STATUS + corner,
+             damper_status_bytes(record.state_u8, record.health_u16, record.confidence_u8,
+                                 record.vrel_rms_u16)),
+            (DID_LOAD + corner,
+             load_status_bytes(record.load_kg_u16, record.ride_load_kg_u16,
+                               record.near_stop_u16, bool(record.ride_trusted_u8))),
+            (DID_SNAPSHOT_SENSORS + corner, sensors)]
+
+
+class NodeDiagnostics:
+    """Reads the core's event memory (`core.dtc`), freeze frames (`core.freeze`), estimator
+    and the node's last output; clears through the core and tells the node."""
+
+    def __init__(self, node: EcuNode, core: Any) -> None:
         self.node = node
-        self.dtc = dtc
-        self.estimator = estimator  # the core's DamperEstimator (load_status), if any
+        self.core = core  # ecu.core.pipeline.EcuCore
+        self.dtc = core.dtc
+        self.estimator = core.estimator
         try:
             version = metadata.version("shockbench")
         except metadata.PackageNotFoundError:
@@ -50,15 +93,22 @@ class NodeDiagnostics:
         d = self.dtc
         return {"failed_cycles_u8": d.failed_cycles_u8[index],
                 "healing_cycles_u8": d.healing_cycles_u8[index],
-                "aging_cycles_u8": d.aging_cycles_u8[index]}
+                "aging_cycles_u8": d.aging_cycles_u8[index],
+                "occurrences_u8": self.core.freeze.occurrences_u8[index]}
+
+    def snapshot_record(self, index: int, number: int) -> list[tuple[int, bytes]] | None:
+        record = self.core.freeze.record(index, number)
+        if record is None:
+            return None
+        return snapshot_record_data(record, DTC_TABLE[index].corner)
 
     def fault_detection_counter(self, index: int) -> int:
         debounce = self.dtc.config.kinds[DTC_TABLE[index].kind].debounce
         return fault_detection_counter(self.dtc.debounce_s16[index], debounce.fail_threshold,
                                        debounce.pass_threshold)
 
-    def clear_dtcs(self) -> None:
-        self.dtc.clear()
+    def clear_dtcs(self, index: int | None = None) -> None:
+        self.core.clear_dtcs(index)
         self.node.dtcs_changed(self.dtc.status_bytes(), self.dtc.amber_lamp())
 
     def damper_status(self, corner: int) -> bytes | None:
@@ -68,22 +118,17 @@ class NodeDiagnostics:
         if out is None:
             return None
         s = out.corners[corner]
-        return (bytes((_clip(s.state, 0xFF),)) + _clip(s.health_q15, 0xFFFF).to_bytes(2, "big")
-                + bytes((_clip(s.confidence_halfpct, 0xFF),))
-                + _clip(s.vrel_rms_q6_mmps, 0xFFFF).to_bytes(2, "big"))
+        return damper_status_bytes(s.state, s.health_q15, s.confidence_halfpct,
+                                   s.vrel_rms_q6_mmps)
 
     def load_status(self, corner: int) -> bytes:
         """What the corner's verdict rests on: the accelerometer load estimate (u16 kg, 0
         before the first solve), the ride-height load the references use (u16 kg, 0 when
         not used), the near-stop share of the time (u16, Q15) and whether the ride height
-        is trusted (u8, 0 / 1). All zero without an estimator."""
+        is trusted (u8, 0 / 1)."""
         est = self.estimator
-        if est is None:
-            return bytes(7)
-        return (_clip(est.ms_est_kg[corner], 0xFFFF).to_bytes(2, "big")
-                + _clip(est.ride_load_kg(corner), 0xFFFF).to_bytes(2, "big")
-                + _clip(est.stop_frac_q15[corner], 0xFFFF).to_bytes(2, "big")
-                + bytes((1 if est.ride_trusted[corner] else 0,)))
+        return load_status_bytes(est.ms_est_kg[corner], est.ride_load_kg(corner),
+                                 est.stop_frac_q15[corner], est.ride_trusted[corner])
 
     def software_version(self) -> bytes:
         return self._version

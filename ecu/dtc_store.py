@@ -143,13 +143,16 @@ def _remove_stale_temps(target: Path) -> None:
 def load_manager(
     path: str | os.PathLike[str], config: DtcConfig | None = None
 ) -> tuple[DtcManager, str | None]:
-    """A DtcManager restored from ``path``, or a fresh one plus the warning when the file
-    is missing, corrupt, or holds a snapshot the current DTC table does not accept."""
+    """A DtcManager restored from ``path`` (the DTC words of an `EcuCore.dtc_snapshot`; any
+    freeze frames are left out), or a fresh one plus the warning when the file is missing,
+    corrupt, or holds a snapshot the current DTC table does not accept."""
+    from ecu.core.pipeline import split_snapshot
+
     result = load_snapshot(path)
     if result.snapshot is None:
         return DtcManager(config), result.warning
     try:
-        return DtcManager(config, snapshot=result.snapshot), None
+        return DtcManager(config, snapshot=split_snapshot(result.snapshot)[0]), None
     except ValueError as err:
         message = f"DTC memory {path} does not fit this DTC table ({err}): starting cleared"
         log.warning(message)

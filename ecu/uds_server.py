@@ -6,10 +6,13 @@ Services (docs/dtc.md, "Reading and clearing the DTCs over UDS"):
   session falls back to default after ``S3_SERVER_S`` without a request.
 - 0x3E TesterPresent (0x00, with or without suppressPosRspMsgIndicationBit).
 - 0x19 ReadDTCInformation: 0x01 reportNumberOfDTCByStatusMask, 0x02 reportDTCByStatusMask,
-  0x06 reportDTCExtDataRecordByDTCNumber (records 0x01 failed, 0x02 passed and 0x03 aging
-  operation cycles; 0xFF all), 0x0A reportSupportedDTC, 0x14 reportDTCFaultDetectionCounter
-  (the DTCs whose counter, scaled to -128..+127, lies in 1..126: prefailed, not yet failed).
-- 0x14 ClearDiagnosticInformation, groupOfDTC 0xFFFFFF (all groups).
+  0x03 reportDTCSnapshotIdentification and 0x04 reportDTCSnapshotRecordByDTCNumber (freeze
+  frames: record 0x01 the first failure since the clear, 0x02 the latest; 0xFF both; each
+  record four DIDs), 0x06 reportDTCExtDataRecordByDTCNumber (records 0x01 failed, 0x02
+  passed and 0x03 aging operation cycles, 0x04 occurrences; 0xFF all), 0x0A
+  reportSupportedDTC, 0x14 reportDTCFaultDetectionCounter (the DTCs whose counter, scaled
+  to -128..+127, lies in 1..126: prefailed, not yet failed).
+- 0x14 ClearDiagnosticInformation, groupOfDTC 0xFFFFFF (all groups) or one DTC of the table.
 - 0x22 ReadDataByIdentifier: ``DID_DAMPER_STATUS`` + corner (0xFD00..0xFD03), ``DID_LOAD``
   + corner (0xFD10..0xFD13: what the corner's verdict rests on) and
   ``DID_SOFTWARE_VERSION`` (0xF195), several DIDs per request.
@@ -26,8 +29,8 @@ from dataclasses import dataclass
 from typing import Protocol
 
 __all__ = [
-    "DID_DAMPER_STATUS", "DID_LOAD", "DID_SOFTWARE_VERSION", "DiagnosticTarget", "NRC",
-    "S3_SERVER_S",
+    "DID_DAMPER_STATUS", "DID_LOAD", "DID_SNAPSHOT_SENSORS", "DID_SNAPSHOT_TIME",
+    "DID_SOFTWARE_VERSION", "DiagnosticTarget", "NRC", "S3_SERVER_S", "SNAPSHOT_RECORDS",
     "STATUS_AVAILABILITY_MASK", "UdsServer",
 ]
 
@@ -36,6 +39,8 @@ STATUS_AVAILABILITY_MASK = 0xFF
 DTC_FORMAT_ISO14229_1 = 0x01  # DTCFormatIdentifier of reportNumberOfDTCByStatusMask
 DID_DAMPER_STATUS = 0xFD00  # + corner 0..3: state, health, confidence, relative velocity rms
 DID_LOAD = 0xFD10  # + corner 0..3: load estimate, ride load, near-stop share, ride trusted
+DID_SNAPSHOT_TIME = 0xFD20  # in freeze frames: cycles since the clear, ticks, speed
+DID_SNAPSHOT_SENSORS = 0xFD30  # + corner, in freeze frames: body, wheel, ride-height raw
 DID_SOFTWARE_VERSION = 0xF195  # systemSupplierECUSoftwareVersionNumber (ISO 14229-1 C.1)
 CLEAR_ALL_GROUPS = 0xFFFFFF
 P2_SERVER_MS = 50  # response time the server guarantees (DiagnosticSessionControl record)
@@ -44,8 +49,11 @@ S3_SERVER_S = 5.0  # a non-default session without a request this long ends (ISO
 SESSION_DEFAULT = 0x01
 SESSION_EXTENDED = 0x03
 # extended data records of 0x19 0x06: record number -> the DtcManager counter it reports
-EXT_RECORDS = {0x01: "failed_cycles_u8", 0x02: "healing_cycles_u8", 0x03: "aging_cycles_u8"}
+EXT_RECORDS = {0x01: "failed_cycles_u8", 0x02: "healing_cycles_u8", 0x03: "aging_cycles_u8",
+               0x04: "occurrences_u8"}
 EXT_ALL_RECORDS = 0xFF
+SNAPSHOT_RECORDS = (0x01, 0x02)  # DTCSnapshotRecordNumber: first failure, latest failure
+SNAPSHOT_ALL_RECORDS = 0xFF
 
 
 class NRC:
@@ -69,7 +77,8 @@ class DiagnosticTarget(Protocol):
     def dtc_status(self) -> tuple[int, ...]: ...
     def dtc_counters(self, index: int) -> dict[str, int]: ...
     def fault_detection_counter(self, index: int) -> int: ...
-    def clear_dtcs(self) -> None: ...
+    def snapshot_record(self, index: int, number: int) -> list[tuple[int, bytes]] | None: ...
+    def clear_dtcs(self, index: int | None = None) -> None: ...
     def damper_status(self, corner: int) -> bytes | None: ...
     def load_status(self, corner: int) -> bytes: ...
     def software_version(self) -> bytes: ...
@@ -131,9 +140,8 @@ class UdsServer:
 
     def _clear(self, req: bytes) -> bytes:
         _length(req, 4)
-        if int.from_bytes(req[1:4], "big") != CLEAR_ALL_GROUPS:
-            raise _Negative(NRC.REQUEST_OUT_OF_RANGE)
-        self.target.clear_dtcs()
+        group = int.from_bytes(req[1:4], "big")
+        self.target.clear_dtcs(None if group == CLEAR_ALL_GROUPS else self._dtc_index(group))
         return bytes((0x54,))
 
     def _read_dtc_information(self, req: bytes) -> bytes:
@@ -158,15 +166,30 @@ class UdsServer:
         _length(req, 2)
         return bytes((STATUS_AVAILABILITY_MASK,)) + self._records(None)
 
+    def _snapshot_identification(self, req: bytes) -> bytes:
+        _length(req, 2)
+        out = bytearray()
+        for index, code in enumerate(self.target.dtc_codes()):
+            for number in SNAPSHOT_RECORDS:
+                if self.target.snapshot_record(index, number) is not None:
+                    out += code.to_bytes(3, "big") + bytes((number,))
+        return bytes(out)
+
+    def _snapshot_records(self, req: bytes) -> bytes:
+        index, record, out = self._dtc_record_request(req, SNAPSHOT_RECORDS,
+                                                      SNAPSHOT_ALL_RECORDS)
+        for number in SNAPSHOT_RECORDS:  # a record not stored: left out (ISO 14229-1)
+            data = self.target.snapshot_record(index, number) if record in (
+                number, SNAPSHOT_ALL_RECORDS) else None
+            if data is not None:
+                out += bytes((number, len(data)))
+                for did, value in data:
+                    out += did.to_bytes(2, "big") + value
+        return bytes(out)
+
     def _extended_data(self, req: bytes) -> bytes:
-        _length(req, 6)
-        index = self._dtc_index(int.from_bytes(req[2:5], "big"))
-        record = req[5]
-        if record != EXT_ALL_RECORDS and record not in EXT_RECORDS:
-            raise _Negative(NRC.REQUEST_OUT_OF_RANGE)
+        index, record, out = self._dtc_record_request(req, tuple(EXT_RECORDS), EXT_ALL_RECORDS)
         counters = self.target.dtc_counters(index)
-        out = bytearray(req[2:5])
-        out.append(self.target.dtc_status()[index])
         for number, name in EXT_RECORDS.items():
             if record in (number, EXT_ALL_RECORDS):
                 out += bytes((number, counters[name]))
@@ -191,6 +214,17 @@ class UdsServer:
         return bytes(out)
 
     # ---- helpers -------------------------------------------------------------------------
+    def _dtc_record_request(self, req: bytes, numbers: tuple[int, ...], every: int
+                            ) -> tuple[int, int, bytearray]:
+        """(DTC index, record number, the response's DTC and status) of a request of the
+        form SID, sub-function, DTC (3 bytes), record number (``every``: all)."""
+        _length(req, 6)
+        index = self._dtc_index(int.from_bytes(req[2:5], "big"))
+        record = req[5]
+        if record != every and record not in numbers:
+            raise _Negative(NRC.REQUEST_OUT_OF_RANGE)
+        return index, record, bytearray(req[2:5]) + bytes((self.target.dtc_status()[index],))
+
     def _records(self, mask: int | None) -> bytes:
         """DTC and status of every DTC (mask None) or of those with a bit of mask set."""
         out = bytearray()
@@ -235,6 +269,8 @@ _WITH_SUBFUNCTION = {0x10, 0x3E}  # 0x19 has no suppressPosRspMsgIndicationBit
 _READ_DTC: dict[int, Callable[[UdsServer, bytes], bytes]] = {
     0x01: UdsServer._dtc_count,
     0x02: UdsServer._dtc_by_status,
+    0x03: UdsServer._snapshot_identification,
+    0x04: UdsServer._snapshot_records,
     0x06: UdsServer._extended_data,
     0x0A: UdsServer._supported_dtcs,
     0x14: UdsServer._fault_detection_counters,

@@ -49,6 +49,13 @@ def test_bench_confirms_worn_front_left(clean_can_env, monkeypatch, tmp_path) ->
     assert failed[fl_code] & CONFIRMED_DTC and failed[fl_code] & WARNING_INDICATOR
     # a UDS tester read the same from the ECU before it stopped (0x19 0x02, mask 0x09)
     assert {d["dtc"]: d["status"] for d in summary["uds"]["dtcs_failed"]} == failed
+    # ... with the freeze frame of the first failure: the corner was WORN then (the damper
+    # test fails only on a WORN window), after the 12 s warm-up, at the scenario's 80 km/h
+    first = summary["uds"]["dtcs_failed"][0]["first_failed"]
+    assert first["state"] == "WORN" and first["record"] == "first"
+    assert 12.0 < first["time_in_cycle_s"] < 120.0
+    assert abs(first["speed_kph"] - 80.0) < 0.5
+    assert first["health"] < 0.85
 
     # the dashboard process saw the same: lamp on, FL DTC confirmed with the lamp request
     dash = (run_dir / "dash.log").read_text()

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from tools.dashboard.dtc import STATUS_BIT_NAMES, dtc_text, status_bits
+from tools.dashboard.dtc import STATUS_BIT_NAMES, dtc_text, parse_dtc, status_bits
 
 
 @pytest.mark.parametrize(
@@ -26,6 +26,15 @@ from tools.dashboard.dtc import STATUS_BIT_NAMES, dtc_text, status_bits
 )
 def test_dtc_text_hand_worked(code_raw: int, text: str) -> None:
     assert dtc_text(code_raw) == text
+    assert parse_dtc(text) == code_raw and parse_dtc(text.lower()) == code_raw
+    assert parse_dtc(f"{code_raw:#08x}") == code_raw
+
+
+@pytest.mark.parametrize("bad", ["C1A00", "C1A0-92", "X1A00-92", "C4A00-92", "C1A00-9",
+                                 "C1G00-92", "0x1000000", "0xZZ", ""])
+def test_parse_dtc_names_what_is_wrong(bad: str) -> None:
+    with pytest.raises(ValueError, match="DTC"):
+        parse_dtc(bad)
 
 
 @pytest.mark.parametrize("bad", [-1, 0x1000000])

@@ -11,7 +11,7 @@ import pytest
 from ecu.calibration_io import CalibrationError, load_calibration
 from ecu.core.dtc import DTC_CODES
 from ecu.core.estimator import INIT, SENSOR_FAULT
-from ecu.core.pipeline import CoreInput, EcuCore
+from ecu.core.pipeline import DTC_SNAPSHOT_WORDS, CoreInput, EcuCore
 from tools.cli import main
 
 CAL = load_calibration()
@@ -61,9 +61,16 @@ def test_full_scale_and_missing_frames_never_crash_and_count_saturation() -> Non
 
 
 def test_snapshot_roundtrip() -> None:
+    """A restart restores the DTC words as stored and counts one more operation cycle
+    (the freeze frames' cycle count, the third word after the DTC words)."""
     core = EcuCore(CAL)
     snap = core.dtc_snapshot()
-    assert EcuCore(CAL, snap).dtc_snapshot() == snap
+    again = EcuCore(CAL, snap).dtc_snapshot()
+    n = DTC_SNAPSHOT_WORDS
+    assert again[:n] == snap[:n] and len(again) == len(snap)
+    assert (snap[n + 2], again[n + 2]) == (0, 1)
+    assert again[n + 3:] == snap[n + 3:]
+    assert EcuCore(CAL, snap[:n]).dtc_snapshot()[:n] == snap[:n]  # stored before freeze frames
 
 
 def test_calibrate_cli_reproduces_shipped_file(tmp_path: Path) -> None:

@@ -17,6 +17,7 @@ class FakeMemory:
         self.status = [0xAF, 0x50, 0x00]
         self.fdc = [127, 0, 42]
         self.cleared = 0
+        self.last_clear: int | None = -1
         self.ready = True
 
     def dtc_codes(self) -> tuple[int, ...]:
@@ -26,14 +27,26 @@ class FakeMemory:
         return tuple(self.status)
 
     def dtc_counters(self, index: int) -> dict[str, int]:
-        return {"failed_cycles_u8": 2 + index, "healing_cycles_u8": 7, "aging_cycles_u8": 9}
+        return {"failed_cycles_u8": 2 + index, "healing_cycles_u8": 7, "aging_cycles_u8": 9,
+                "occurrences_u8": 4}
+
+    def snapshot_record(self, index: int, number: int) -> list[tuple[int, bytes]] | None:
+        """DTC 0 has both records, DTC 2 only its first, DTC 1 none."""
+        if index == 1 or (index == 2 and number == 2):
+            return None
+        return [(0xFD20, bytes((0, number, 0, 0, 0x10, 0, 0x32, 0))),
+                (0xFD30, bytes((0x08, 0x00, 0xF8, 0x00, 0x00, 0x14)))]
 
     def fault_detection_counter(self, index: int) -> int:
         return self.fdc[index]
 
-    def clear_dtcs(self) -> None:
+    def clear_dtcs(self, index: int | None = None) -> None:
         self.cleared += 1
-        self.status = [0x50] * 3
+        self.last_clear = index
+        if index is None:
+            self.status = [0x50] * 3
+        else:
+            self.status[index] = 0x50
 
     def damper_status(self, corner: int) -> bytes | None:
         return bytes((2, 0x73, 0x33, 200, 0x01, 0x40)) if self.ready else None
@@ -85,18 +98,43 @@ def test_read_dtc_information_layouts(server: UdsServer) -> None:
     # 0x0A: every supported DTC, whatever its status
     assert ask(server, "19 0A") == "59 0A FF 5A 00 92 AF 5A 01 92 50 5A 10 87 00"
     # 0x06: DTC, status, then record number and data for each record asked for
-    assert ask(server, "19 06 5A 01 92 FF") == "59 06 5A 01 92 50 01 03 02 07 03 09"
+    assert ask(server, "19 06 5A 01 92 FF") == "59 06 5A 01 92 50 01 03 02 07 03 09 04 04"
     assert ask(server, "19 06 5A 00 92 02") == "59 06 5A 00 92 AF 02 07"
     # 0x14: DTC and fault detection counter of the prefailed DTCs only (1..126)
     assert ask(server, "19 14") == "59 14 5A 10 87 2A"
 
 
+def test_snapshot_identification_and_records(server: UdsServer) -> None:
+    # 0x03: DTC and DTCSnapshotRecordNumber of every stored record
+    assert ask(server, "19 03") == "59 03 5A 00 92 01 5A 00 92 02 5A 10 87 01"
+    # 0x04: DTC, status, then per record its number, number of identifiers, DID + data
+    rec = "{n:02X} 02 FD 20 00 {n:02X} 00 00 10 00 32 00 FD 30 08 00 F8 00 00 14"
+    assert ask(server, "19 04 5A 00 92 01") == "59 04 5A 00 92 AF " + rec.format(n=1)
+    assert ask(server, "19 04 5A 00 92 FF") == ("59 04 5A 00 92 AF " + rec.format(n=1) + " "
+                                                 + rec.format(n=2))
+    assert ask(server, "19 04 5A 10 87 FF") == "59 04 5A 10 87 00 " + rec.format(n=1)
+    # a supported record number with nothing stored: DTC and status only (ISO 14229-1)
+    assert ask(server, "19 04 5A 10 87 02") == "59 04 5A 10 87 00"
+    assert ask(server, "19 04 5A 01 92 FF") == "59 04 5A 01 92 50"
+    assert ask(server, "19 04 5A 00 92 03") == "7F 19 31"  # no such record number
+    assert ask(server, "19 04 5A 00 93 01") == "7F 19 31"  # no such DTC
+    assert ask(server, "19 04 5A 00 92") == "7F 19 13"
+    assert ask(server, "19 03 00") == "7F 19 13"
+
+
 def test_clear_all_groups(server: UdsServer, memory: FakeMemory) -> None:
     assert ask(server, "14 FF FF FF") == "54"
     assert memory.cleared == 1 and memory.status == [0x50] * 3
-    assert ask(server, "14 5A 00 92") == "7F 14 31"  # single-DTC clear: not supported
+    assert memory.last_clear is None
     assert ask(server, "14 FF FF") == "7F 14 13"
+    assert ask(server, "14 5A 00 93") == "7F 14 31"  # no such DTC (nor group)
     assert memory.cleared == 1
+
+
+def test_clear_one_dtc(server: UdsServer, memory: FakeMemory) -> None:
+    assert ask(server, "14 5A 10 87") == "54"  # the third DTC of the table, alone
+    assert memory.cleared == 1 and memory.last_clear == 2
+    assert memory.status == [0xAF, 0x50, 0x50]
 
 
 def test_read_data_by_identifier(server: UdsServer, memory: FakeMemory) -> None:
@@ -130,10 +168,10 @@ def test_sessions_tester_present_and_s3(server: UdsServer, clock: Clock) -> None
 def test_negative_responses_and_their_order(server: UdsServer) -> None:
     assert ask(server, "31 01 FF 00") == "7F 31 11"  # RoutineControl: not supported
     assert ask(server, "19") == "7F 19 13"
-    assert ask(server, "19 04 5A 00 92 01") == "7F 19 12"  # snapshots: not supported
+    assert ask(server, "19 05 01") == "7F 19 12"  # snapshots by record number: not supported
     assert ask(server, "19 02") == "7F 19 13"
     assert ask(server, "19 06 5A 00 93 FF") == "7F 19 31"  # no such DTC
-    assert ask(server, "19 06 5A 00 92 04") == "7F 19 31"  # no such record
+    assert ask(server, "19 06 5A 00 92 05") == "7F 19 31"  # no such record
     assert ask(server, "19 82 08") == "7F 19 12"  # 0x19 has no suppress bit
     assert ask(server, "3E 01") == "7F 3E 12"
     assert ask(server, "3E 00 00") == "7F 3E 13"

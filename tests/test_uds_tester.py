@@ -63,7 +63,7 @@ class EcuOnBus:
         confirm_fl_damper(self.core.dtc)
         out = self.core.step(CoreInput(1, rest, rest, (True,) * 4, -1))  # as the node saw it
         self.node.last_output, self.node.last_dtc_status = out, tuple(out.dtc_status)
-        server = UdsServer(NodeDiagnostics(self.node, self.core.dtc, self.core.estimator),
+        server = UdsServer(NodeDiagnostics(self.node, self.core),
                            time.monotonic)
         self.endpoint = UdsEndpoint(server, self.bus.send)
         self._stop = threading.Event()
@@ -115,6 +115,17 @@ def test_read_confirmed_dtc_counters_status_then_clear(ecu_and_tester_bus, liste
         assert records[0].as_dict()["kind"] == "damper" and records[0].as_dict()["corner"] == "FL"
         full = t.with_counters(records[0])
         assert (full.failed_cycles, full.passed_cycles, full.aging_cycles) == (1, 0, 0)
+        assert full.occurrences == 1
+        # the freeze frames: captured on the step after the worn windows (tick 1, no speed)
+        frames = t.with_freeze_frames(records[0]).freeze_frames
+        assert frames is not None and [f.record for f in frames] == [1, 2]
+        fl = ecu.node.last_output.corners[0]
+        for f in frames:
+            assert (f.cycle, f.ticks, f.speed_raw) == (0, 1, 0xFFFF)
+            assert (f.status.state, f.status.health_q15) == (fl.state, fl.health_q15)
+            assert (f.body_counts, f.wheel_counts) == (2048, 2048)
+        shown = t.with_freeze_frames(records[0]).as_dict()["freeze_frames"]
+        assert shown[0]["record"] == "first" and shown[0]["speed_kph"] is None
         # reportSupportedDTC: 44 DTCs, 179 bytes, a multi-frame response with flow control
         supported = t.supported()
         assert tuple(r.code for r in supported) == DTC_CODES and len(DTC_CODES) == 44
@@ -130,8 +141,11 @@ def test_read_confirmed_dtc_counters_status_then_clear(ecu_and_tester_bus, liste
         load = t.corner_load(2)
         assert (load.load_estimate_kg, load.ride_load_kg, load.near_stop_q15) == (512, 0, 4096)
         assert load.ride_trusted == int(est.ride_trusted[2])
+        t.clear(dtc_code(DtcKind.DAMPER, 1))  # one DTC: FR's, never failed; FL stays
+        assert [r.code for r in t.dtcs(0x08)] == [FL_DAMPER]
         t.clear()
         assert t.dtcs(0xFF - CLEARED) == []
+        assert t.with_freeze_frames(records[0]).freeze_frames == ()
         assert t.count(0x08) == 0
     # the clear went out as DTC_REPORT frames at once, lamp off, and was persisted
     deadline = time.monotonic() + 2
@@ -143,7 +157,7 @@ def test_read_confirmed_dtc_counters_status_then_clear(ecu_and_tester_bus, liste
     fl = [r for r in reports if r["DTC_CODE"] == FL_DAMPER]
     assert fl and fl[-1]["DTC_STATUS"] == CLEARED and fl[-1]["AMBER_LAMP"] == 0
     assert ecu.saved, "the cleared memory was not persisted"
-    restored = DtcManager(snapshot=ecu.saved[-1])
+    restored = EcuCore(load_calibration(), ecu.saved[-1]).dtc
     assert restored.status_of(DtcKind.DAMPER, 0) == CLEARED
 
 
@@ -192,17 +206,24 @@ def test_diag_processes_read_and_clear_the_ecus_persisted_dtc(
         wait_for(tmp_path / "bus.log", "serving", procs["bus"], 20)
         procs["ecu"] = spawn(["ecu", "--dtc-store", str(store)], tmp_path / "ecu.log")
         wait_for(tmp_path / "ecu.log", "running on", procs["ecu"], 20)
-        r = _diag("dtcs", "--json", "--counters")
+        r = _diag("dtcs", "--json", "--counters", "--freeze-frames")
         assert r.returncode == 0, r.stderr
         rows = json.loads(r.stdout)["dtcs"]
         assert [(row["dtc"], row["corner"]) for row in rows] == [("C1A00-92", "FL")]
         assert {"confirmedDTC", "warningIndicatorRequested"} <= set(rows[0]["status_bits"])
         assert rows[0]["failed_cycles"] == 1  # the restart ended the stored cycle: a count
+        # a memory stored without freeze frames (the DTC words alone) restores with none
+        assert rows[0]["freeze_frames"] == [] and rows[0]["occurrences"] == 0
+        r = _diag("dtcs", "--freeze-frames")
+        assert r.returncode == 0 and "no freeze frame stored" in r.stdout, r.stdout + r.stderr
         r = _diag("status")  # no sample yet: conditionsNotCorrect, named
         assert r.returncode == 1 and "ConditionsNotCorrect" in r.stderr.replace(" ", ""), \
             r.stderr
-        r = _diag("clear")
-        assert r.returncode == 0 and "0 with a failed status bit" in r.stdout, r.stderr
+        r = _diag("clear", "--dtc", "C1A00-93")  # not a DTC of this ECU: refused, named
+        assert r.returncode == 1 and "RequestOutOfRange" in r.stderr.replace(" ", ""), r.stderr
+        r = _diag("clear", "--dtc", "C1A00-92")
+        assert r.returncode == 0, r.stderr
+        assert "DTC C1A00-92 cleared; 0 with a failed status bit" in r.stdout, r.stdout
         r = _diag("dtcs", "--json")
         assert r.returncode == 0 and json.loads(r.stdout)["dtcs"] == [], r.stdout + r.stderr
         assert stop_and_wait(procs["ecu"], tmp_path / "ecu.log", 15) == 0
@@ -212,5 +233,5 @@ def test_diag_processes_read_and_clear_the_ecus_persisted_dtc(
         terminate_all(procs.values())
     after = load_snapshot(store).snapshot
     assert after is not None
-    assert DtcManager(snapshot=after).status_of(DtcKind.DAMPER, 0) & 0x08 == 0
+    assert EcuCore(load_calibration(), after).dtc.status_of(DtcKind.DAMPER, 0) & 0x08 == 0
     assert dtc_index(DtcKind.DAMPER, 0) == 0

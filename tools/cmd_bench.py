@@ -364,7 +364,9 @@ def run(args: argparse.Namespace) -> int:
 
 def _read_dtcs_over_uds(args: argparse.Namespace) -> dict[str, Any]:
     """The failed DTCs as a tester reads them from the ECU over UDS (0x19 0x02, mask 0x09:
-    testFailed or confirmedDTC, as `dtcs_failed`), or the reason it could not."""
+    testFailed or confirmedDTC, as `dtcs_failed`), each with its first freeze frame (0x19
+    0x04 record 0x01, as `first_failed`; None if none is stored), or the reason it could
+    not."""
     import udsoncan.exceptions
 
     from tools.diag_client import connect
@@ -375,7 +377,7 @@ def _read_dtcs_over_uds(args: argparse.Namespace) -> dict[str, Any]:
         return {"error": str(err)}
     try:
         with connect(bus) as tester:
-            records = tester.dtcs(0x09)
+            records = [tester.with_freeze_frames(r) for r in tester.dtcs(0x09)]
     except (udsoncan.exceptions.TimeoutException,
             udsoncan.exceptions.NegativeResponseException,
             udsoncan.exceptions.InvalidResponseException,
@@ -383,7 +385,12 @@ def _read_dtcs_over_uds(args: argparse.Namespace) -> dict[str, Any]:
         return {"error": f"{type(err).__name__}: {err}"}
     finally:
         canbus.shutdown_quietly(bus)
-    return {"dtcs_failed": [{"dtc": dtc_text(r.code), "status": r.status} for r in records]}
+    out = []
+    for r in records:
+        first = [f.as_dict() for f in r.freeze_frames or () if f.record == 0x01]
+        out.append({"dtc": dtc_text(r.code), "status": r.status,
+                    "first_failed": first[0] if first else None})
+    return {"dtcs_failed": out}
 
 
 def format_summary(summary: dict[str, Any]) -> str:
@@ -398,9 +405,16 @@ def format_summary(summary: dict[str, Any]) -> str:
                  + f"; {summary['wall_s']} s wall")
     uds = summary.get("uds") or {}
     if "dtcs_failed" in uds:
-        lines.append("read over UDS (shockbench diag dtcs): "
+        lines.append("read over UDS (shockbench diag dtcs --freeze-frames): "
                      + (", ".join(f"{d['dtc']} {d['status']:#04x}" for d in uds["dtcs_failed"])
                         or "no failed DTC"))
+        for d in uds["dtcs_failed"]:
+            f = d.get("first_failed")
+            if f:
+                speed = "-" if f["speed_kph"] is None else f"{f['speed_kph']:.1f}"
+                lines.append(f"  {d['dtc']} first failed {f['time_in_cycle_s']:.1f} s into "
+                             f"operation cycle {f['operation_cycle']} at {speed} km/h: "
+                             f"{f['state']}, health {f['health']:.3f}")
     elif "error" in uds:
         lines.append(f"UDS read-back failed: {uds['error']}")
     return "\n".join(lines)

@@ -1,16 +1,18 @@
 """`shockbench diag`: a UDS tester (ISO 14229-1 over ISO-TP) for the running ECU.
 
-    shockbench diag dtcs [--all | --mask 0x09] [--counters] [--json]
-    shockbench diag clear
+    shockbench diag dtcs [--all | --mask 0x09] [--counters] [--freeze-frames] [--json]
+    shockbench diag clear [--dtc C1A00-92]
     shockbench diag status [--json]
 
 `dtcs` reads the DTCs whose status has a bit of the mask set (default 0x2F: failed now,
 this cycle, pending, confirmed or since the last clear), or every supported DTC with
---all; --counters adds each one's failed / passed / aging operation cycles. `clear` is
-ClearDiagnosticInformation for all groups. `status` reads each corner's damper state,
-health and confidence, what its verdict rests on (the load estimate, the ride-height load,
-the time near the bumpstop) and the ECU's software version. Exit 1 when the ECU does not answer
-or refuses (the negative response code is named).
+--all; --counters adds each one's failed / passed / aging operation cycles and its
+occurrences; --freeze-frames each one's snapshot records (the corner when its test first
+and last failed: time, speed, damper status, load, raw sensor counts). `clear` is
+ClearDiagnosticInformation for all groups, or for the one DTC of --dtc. `status` reads
+each corner's damper state, health and confidence, what its verdict rests on (the load
+estimate, the ride-height load, the time near the bumpstop) and the ECU's software version.
+Exit 1 when the ECU does not answer or refuses (the negative response code is named).
 """
 
 from __future__ import annotations
@@ -40,7 +42,12 @@ def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
                        help=f"status mask for dtcs (default {DEFAULT_MASK:#04x})")
     group.add_argument("--all", action="store_true", help="dtcs: every supported DTC")
     parser.add_argument("--counters", action="store_true",
-                        help="dtcs: each DTC's operation-cycle counters (extended data)")
+                        help="dtcs: each DTC's operation-cycle counters and occurrences "
+                        "(extended data)")
+    parser.add_argument("--freeze-frames", action="store_true",
+                        help="dtcs: each DTC's snapshot records (first and latest failure)")
+    parser.add_argument("--dtc", type=_dtc, metavar="CODE",
+                        help="clear: only this DTC (C1A00-92 or 0x5A0092)")
     parser.add_argument("--timeout-s", type=float, default=2.0,
                         help="response timeout (default 2 s)")
     parser.add_argument("--json", action="store_true", help="machine-readable output")
@@ -53,11 +60,24 @@ def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
 _mask = int_in_range("a one-byte status mask", 0, 0xFF, "0x08")  # argparse type
 
 
+def _dtc(text: str) -> int:
+    from tools.dashboard.dtc import parse_dtc
+
+    try:
+        return parse_dtc(text)
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+
+
 def run(args: argparse.Namespace) -> int:
     from tools.diag_client import connect
 
     if args.timeout_s <= 0:
         raise CliError(f"--timeout-s {args.timeout_s}: must be > 0")
+    if args.dtc is not None and args.action != "clear":
+        raise CliError("--dtc goes with clear")
+    if (args.counters or args.freeze_frames) and args.action != "dtcs":
+        raise CliError("--counters and --freeze-frames go with dtcs")
     try:
         bus = canbus.open_bus(args, autostart=False)
     except canbus.BusError as err:
@@ -92,30 +112,25 @@ def _dtcs(t: Any, args: argparse.Namespace) -> dict[str, Any]:
     records = t.supported() if args.all else t.dtcs(args.mask)
     if args.counters:
         records = [t.with_counters(r) for r in records]
+    if args.freeze_frames:
+        records = [t.with_freeze_frames(r) for r in records]
     return {"mask": None if args.all else args.mask, "dtcs": [r.as_dict() for r in records]}
 
 
 def _clear(t: Any, args: argparse.Namespace) -> dict[str, Any]:
-    t.clear()
-    return {"cleared": True, "remaining": t.count(DEFAULT_MASK)}
+    from tools.dashboard.dtc import dtc_text
+
+    if args.dtc is None:
+        t.clear()
+    else:
+        t.clear(args.dtc)
+    return {"cleared": "all" if args.dtc is None else dtc_text(args.dtc),
+            "remaining": t.count(DEFAULT_MASK)}
 
 
 def _status(t: Any, args: argparse.Namespace) -> dict[str, Any]:
-    from dbc import codec
-
-    names = codec.damper_state_names()
-    corners = {}
-    for c, name in enumerate(CORNERS):
-        s = t.corner_status(c)
-        load = t.corner_load(c)
-        corners[name] = {"state": names.get(s.state, str(s.state)),
-                         "health": round(s.health_q15 / 32768, 4),
-                         "confidence": s.confidence_halfpct / 200,
-                         "vrel_rms_mmps": round(s.vrel_rms_q6_mmps / 64, 2),
-                         "load_estimate_kg": load.load_estimate_kg or None,
-                         "ride_load_kg": load.ride_load_kg or None,
-                         "near_stop": round(load.near_stop_q15 / 32768, 4),
-                         "ride_trusted": bool(load.ride_trusted)}
+    corners = {name: {**t.corner_status(c).as_dict(), **t.corner_load(c).as_dict()}
+               for c, name in enumerate(CORNERS)}
     return {"software_version": t.software_version(), "corners": corners}
 
 
@@ -124,7 +139,8 @@ _ACTIONS = {"dtcs": _dtcs, "clear": _clear, "status": _status}
 
 def _text(action: str, result: dict[str, Any]) -> str:
     if action == "clear":
-        return f"DTCs cleared; {result['remaining']} with a failed status bit now"
+        what = "DTCs" if result["cleared"] == "all" else f"DTC {result['cleared']}"
+        return f"{what} cleared; {result['remaining']} with a failed status bit now"
     if action == "status":
         lines = [result["software_version"]]
         for name, s in result["corners"].items():
@@ -144,6 +160,16 @@ def _text(action: str, result: dict[str, Any]) -> str:
         line = f"{r['dtc']}  {where:<20} status {r['status']:#04x}  {', '.join(r['status_bits'])}"
         if "failed_cycles" in r:
             line += (f"  (failed {r['failed_cycles']}, passed {r['passed_cycles']}, "
-                     f"aging {r['aging_cycles']} cycles)")
+                     f"aging {r['aging_cycles']} cycles; {r['occurrences']} occurrences)")
         lines.append(line)
+        for f in r.get("freeze_frames", ()):
+            speed = "-" if f["speed_kph"] is None else f"{f['speed_kph']:.1f}"
+            lines.append(f"    {f['record']:<6} cycle {f['operation_cycle']} at "
+                         f"{f['time_in_cycle_s']:.2f} s, {speed} km/h: {f['state']}, health "
+                         f"{f['health']:.3f}, confidence {f['confidence']:.0%}, vrel rms "
+                         f"{f['vrel_rms_mmps']:.1f} mm/s, load {f['load_estimate_kg'] or '-'} kg, "
+                         f"near stop {f['near_stop']:.0%}; counts body {f['body_counts']} "
+                         f"wheel {f['wheel_counts']}, ride {f['ride_height_mm']:.2f} mm")
+        if "freeze_frames" in r and not r["freeze_frames"]:
+            lines.append("    no freeze frame stored")
     return "\n".join(lines)

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -132,8 +133,33 @@ def build_core(args: argparse.Namespace, snapshot: tuple[int, ...] | None) -> An
         calibration = load_calibration(args.calibration)
     except (ValueError, KeyError, OSError) as err:
         raise CliError(f"calibration {args.calibration or 'default'}: {err}") from None
-    return EcuCore(calibration, dtc_snapshot=snapshot,
-                   fitted=parse_corners(getattr(args, "corners", None)))
+    fitted = parse_corners(getattr(args, "corners", None))
+    try:
+        return EcuCore(calibration, dtc_snapshot=snapshot, fitted=fitted)
+    except ValueError as err:
+        if snapshot is None:
+            raise
+        raise StoredMemoryRejected(str(err)) from None
+
+
+class StoredMemoryRejected(ValueError):
+    """The stored DTC memory is intact (its CRC matches) but does not fit this ECU."""
+
+
+def core_from_store(args: argparse.Namespace, store: SnapshotStore | None,
+                    snapshot: tuple[int, ...] | None) -> Any:
+    """The core on the stored memory; one that does not fit this ECU (another DTC table, a
+    damaged freeze frame) is moved aside to ``<file>.rejected``, named in a warning, and
+    the core starts with a cleared memory."""
+    try:
+        return build_core(args, snapshot)
+    except StoredMemoryRejected as err:
+        assert store is not None
+        kept = store.path.with_name(store.path.name + ".rejected")
+        os.replace(store.path, kept)
+        print(f"shockbench ecu: warning: DTC memory {store.path} does not fit this ECU "
+              f"({err}); kept as {kept}, starting with a cleared memory", file=sys.stderr)
+        return build_core(args, None)
 
 
 def build_uds(node: EcuNode, core: Any, send: Any, args: argparse.Namespace) -> Any:
@@ -142,7 +168,7 @@ def build_uds(node: EcuNode, core: Any, send: Any, args: argparse.Namespace) -> 
     from ecu.uds_server import UdsServer
     from ecu.uds_transport import UdsEndpoint
 
-    server = UdsServer(NodeDiagnostics(node, core.dtc, core.estimator), time.monotonic)
+    server = UdsServer(NodeDiagnostics(node, core), time.monotonic)
     return UdsEndpoint(server, send, args.uds_request_id, args.uds_response_id, FUNCTIONAL_ID,
                        warn=node.warn)
 
@@ -161,7 +187,7 @@ def run(args: argparse.Namespace) -> int:
             snapshot = store.load()
         except (ValueError, OSError) as err:
             raise CliError(f"DTC store {path}: {err}") from None
-    core = build_core(args, snapshot)
+    core = core_from_store(args, store, snapshot)
     uds_ids = () if args.no_uds else (args.uds_request_id, FUNCTIONAL_ID)
     if not args.no_uds:
         try:

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import can
@@ -16,11 +16,18 @@ from udsoncan.client import Client
 from udsoncan.connections import PythonIsoTpConnection
 
 from ecu.core.dtc import DTC_TABLE
-from ecu.uds_server import DID_DAMPER_STATUS, DID_LOAD, DID_SOFTWARE_VERSION, EXT_RECORDS
+from ecu.uds_server import (
+    DID_DAMPER_STATUS,
+    DID_LOAD,
+    DID_SNAPSHOT_SENSORS,
+    DID_SNAPSHOT_TIME,
+    DID_SOFTWARE_VERSION,
+    EXT_RECORDS,
+)
 from ecu.uds_transport import REQUEST_ID, RESPONSE_ID, isotp_params
 from tools.dashboard.dtc import dtc_text, status_bits
 
-__all__ = ["CornerLoad", "CornerStatus", "DtcRecord", "Tester", "connect"]
+__all__ = ["CornerLoad", "CornerStatus", "DtcRecord", "FreezeFrame", "Tester", "connect"]
 
 _KIND_BY_CODE = {e.code: (e.kind.name.lower(), e.corner) for e in DTC_TABLE}
 
@@ -39,9 +46,11 @@ class _Remaining(udsoncan.DidCodec):
 class DtcRecord:
     code: int  # 3-byte ISO 14229-1 DTC
     status: int  # ISO 14229-1 status byte
-    failed_cycles: int | None = None  # extended data records 0x01..0x03, when read
+    failed_cycles: int | None = None  # extended data records 0x01..0x04, when read
     passed_cycles: int | None = None
     aging_cycles: int | None = None
+    occurrences: int | None = None
+    freeze_frames: tuple[FreezeFrame, ...] | None = None  # 0x19 0x04, when read
 
     def as_dict(self) -> dict[str, Any]:
         kind, corner = _KIND_BY_CODE.get(self.code, ("unknown", None))
@@ -51,8 +60,33 @@ class DtcRecord:
             "status": self.status, "status_bits": list(status_bits(self.status))}
         if self.failed_cycles is not None:
             out.update(failed_cycles=self.failed_cycles, passed_cycles=self.passed_cycles,
-                       aging_cycles=self.aging_cycles)
+                       aging_cycles=self.aging_cycles, occurrences=self.occurrences)
+        if self.freeze_frames is not None:
+            out["freeze_frames"] = [f.as_dict() for f in self.freeze_frames]
         return out
+
+
+@dataclass(frozen=True)
+class FreezeFrame:
+    """One DTC snapshot record: the DTC's corner when its test failed (docs/dtc.md)."""
+
+    record: int  # 0x01 first failure since the clear, 0x02 latest
+    cycle: int  # operation cycles since the clear
+    ticks: int  # 5 ms ticks into that cycle
+    speed_raw: int  # 1/128 km/h, 0xFFFF unknown
+    status: CornerStatus
+    load: CornerLoad
+    body_counts: int
+    wheel_counts: int
+    ride_raw: int  # 0.05 mm, + = compression
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"record": {1: "first", 2: "latest"}.get(self.record, str(self.record)),
+                "operation_cycle": self.cycle, "time_in_cycle_s": self.ticks / 200,
+                "speed_kph": None if self.speed_raw == 0xFFFF else self.speed_raw / 128,
+                **self.status.as_dict(), **self.load.as_dict(),
+                "body_counts": self.body_counts, "wheel_counts": self.wheel_counts,
+                "ride_height_mm": self.ride_raw / 20}
 
 
 @dataclass(frozen=True)
@@ -62,6 +96,14 @@ class CornerStatus:
     confidence_halfpct: int
     vrel_rms_q6_mmps: int
 
+    def as_dict(self) -> dict[str, Any]:
+        from dbc import codec
+
+        return {"state": codec.damper_state_names().get(self.state, str(self.state)),
+                "health": round(self.health_q15 / 32768, 4),
+                "confidence": self.confidence_halfpct / 200,
+                "vrel_rms_mmps": round(self.vrel_rms_q6_mmps / 64, 2)}
+
 
 @dataclass(frozen=True)
 class CornerLoad:
@@ -69,6 +111,12 @@ class CornerLoad:
     ride_load_kg: int  # from the ride height, where the references use it; else 0
     near_stop_q15: int  # share of the time near the bumpstop
     ride_trusted: int  # the ride-height monitor trusts the sensor (1) or not (0)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"load_estimate_kg": self.load_estimate_kg or None,
+                "ride_load_kg": self.ride_load_kg or None,
+                "near_stop": round(self.near_stop_q15 / 32768, 4),
+                "ride_trusted": bool(self.ride_trusted)}
 
 
 class Tester:
@@ -103,15 +151,46 @@ class Tester:
         if missing:
             raise udsoncan.exceptions.InvalidResponseException(
                 response, f"extended data records {sorted(missing)} missing")
-        return DtcRecord(record.code, record.status, data[0x01], data[0x02], data[0x03])
+        return replace(record, failed_cycles=data[0x01], passed_cycles=data[0x02],
+                       aging_cycles=data[0x03], occurrences=data[0x04])
+
+    def with_freeze_frames(self, record: DtcRecord) -> DtcRecord:
+        """record plus its stored snapshot records (0x19 0x04, every record)."""
+        response = self.client.get_dtc_snapshot_by_dtc_number(record.code, 0xFF)
+        assert response is not None
+        by_record: dict[int, dict[int, Any]] = {}
+        for snap in response.service_data.dtcs[0].snapshots:
+            if not isinstance(snap, udsoncan.Dtc.Snapshot) or snap.record_number is None \
+                    or snap.did is None:
+                raise udsoncan.exceptions.InvalidResponseException(
+                    response, f"not a snapshot record: {snap!r}")
+            by_record.setdefault(snap.record_number, {})[snap.did] = snap.data
+        frames = []
+        for number, dids in sorted(by_record.items()):
+            corner = next((did - DID_SNAPSHOT_SENSORS for did in dids
+                           if 0 <= did - DID_SNAPSHOT_SENSORS < 4), None)
+            need = None if corner is None else {DID_SNAPSHOT_TIME, DID_DAMPER_STATUS + corner,
+                                                DID_LOAD + corner, DID_SNAPSHOT_SENSORS + corner}
+            if need is None or set(dids) != need:
+                raise udsoncan.exceptions.InvalidResponseException(
+                    response, f"snapshot record {number} holds DIDs "
+                    f"{sorted(hex(d) for d in dids)}, not the four of docs/dtc.md")
+            assert corner is not None
+            cycle, ticks, speed = dids[DID_SNAPSHOT_TIME]
+            body, wheel, ride = dids[DID_SNAPSHOT_SENSORS + corner]
+            frames.append(FreezeFrame(number, cycle, ticks, speed,
+                                      CornerStatus(*dids[DID_DAMPER_STATUS + corner]),
+                                      CornerLoad(*dids[DID_LOAD + corner]), body, wheel, ride))
+        return replace(record, freeze_frames=tuple(frames))
 
     def count(self, status_mask: int) -> int:
         response = self.client.get_number_of_dtc_by_status_mask(status_mask)
         assert response is not None
         return int(response.service_data.dtc_count or 0)
 
-    def clear(self) -> None:
-        self.client.clear_dtc(0xFFFFFF)
+    def clear(self, code: int = 0xFFFFFF) -> None:
+        """ClearDiagnosticInformation: every DTC (0xFFFFFF) or the one DTC ``code``."""
+        self.client.clear_dtc(code)
 
     def corner_status(self, corner: int) -> CornerStatus:
         response = self.client.read_data_by_identifier(DID_DAMPER_STATUS + corner)
@@ -139,8 +218,11 @@ def connect(bus: can.BusABC, request_id: int = REQUEST_ID, response_id: int = RE
     config["data_identifiers"] = {
         **{DID_DAMPER_STATUS + c: ">BHBH" for c in range(4)},
         **{DID_LOAD + c: ">HHHB" for c in range(4)},
+        **{DID_SNAPSHOT_SENSORS + c: ">hhh" for c in range(4)},
+        DID_SNAPSHOT_TIME: ">HLH",
         DID_SOFTWARE_VERSION: _Remaining(),
     }
+    config["dtc_snapshot_did_size"] = 2
     address = isotp.Address(isotp.AddressingMode.Normal_11bits, txid=request_id, rxid=response_id)
     stack = isotp.CanStack(bus, address=address, params=isotp_params())
     connection = PythonIsoTpConnection(stack)

@@ -266,6 +266,8 @@ class DtcManager:
         "healing_cycles_u8",
         "aging_cycles_u8",
         "ignition_on",
+        "tf_rose",
+        "n_tf_rose_u8",
     )
 
     def __init__(self, config: DtcConfig | None = None, snapshot: Sequence[int] | None = None):
@@ -276,6 +278,9 @@ class DtcManager:
         self.healing_cycles_u8 = [0] * N_DTC
         self.aging_cycles_u8 = [0] * N_DTC
         self.ignition_on = True
+        # testFailed rose since the last `take_tf_rises` (the freeze-frame trigger)
+        self.tf_rose = [False] * N_DTC
+        self.n_tf_rose_u8 = 0
         if snapshot is not None:
             self._restore(snapshot)
             if self.ignition_on:
@@ -416,6 +421,9 @@ class DtcManager:
         cyc = self.config.kinds[DTC_TABLE[i].kind].cycles
         if not st & TFTOC:  # first failure in this operation cycle
             self.failed_cycles_u8[i] = _inc_u8(self.failed_cycles_u8[i])
+        if not st & TF and not self.tf_rose[i]:
+            self.tf_rose[i] = True
+            self.n_tf_rose_u8 += 1  # at most N_DTC (44)
         st = (st | TF | TFTOC | PDTC | TFSLC) & ~(TNCTOC | TNCSLC)
         if self.failed_cycles_u8[i] >= cyc.confirm_cycles:
             st |= CDTC
@@ -425,15 +433,30 @@ class DtcManager:
         self.aging_cycles_u8[i] = 0
         self.status_u8[i] = st
 
+    def take_tf_rises(self) -> list[int]:
+        """The DTC indices whose testFailed rose since the last call, in table order; resets
+        them."""
+        if not self.n_tf_rose_u8:
+            return []
+        out = [i for i in range(N_DTC) if self.tf_rose[i]]
+        for i in out:
+            self.tf_rose[i] = False
+        self.n_tf_rose_u8 = 0
+        return out
+
     # -- diagnostics services ---------------------------------------------------------
-    def clear(self) -> None:
-        """ClearDiagnosticInformation (all groups): status 0x50, every counter zero."""
-        for i in range(N_DTC):
+    def clear(self, index: int | None = None) -> None:
+        """ClearDiagnosticInformation: every DTC (index None: all groups) or the one DTC
+        ``index``; status 0x50, every counter zero."""
+        for i in range(N_DTC) if index is None else (index,):
             self.status_u8[i] = STATUS_CLEARED
             self.debounce_s16[i] = 0
             self.failed_cycles_u8[i] = 0
             self.healing_cycles_u8[i] = 0
             self.aging_cycles_u8[i] = 0
+            if self.tf_rose[i]:
+                self.tf_rose[i] = False
+                self.n_tf_rose_u8 -= 1
 
     def status_bytes(self) -> tuple[int, ...]:
         return tuple(self.status_u8)

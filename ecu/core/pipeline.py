@@ -17,7 +17,16 @@ from __future__ import annotations
 from typing import NamedTuple
 
 from ecu.core.calibration import Calibration
-from ecu.core.dtc import DTC_CODES, N_CORNERS, SENSOR_KINDS, TF, DtcManager, Report
+from ecu.core.dtc import (
+    DTC_CODES,
+    DTC_TABLE,
+    N_CORNERS,
+    N_DTC,
+    SENSOR_KINDS,
+    TF,
+    DtcManager,
+    Report,
+)
 from ecu.core.estimator import (
     NO_VERDICT_LOAD,
     OK,
@@ -25,6 +34,8 @@ from ecu.core.estimator import (
     WORN,
     DamperEstimator,
 )
+from ecu.core.fixmath import usat
+from ecu.core.freeze_frame import FreezeFrames
 from ecu.core.plausibility import PlausibilityBank
 from ecu.core.ride_monitor import FAILED, PASSED, RideMonitor
 
@@ -35,6 +46,8 @@ _NO_DAMPER = (_NC, _NC, _NC, _NC)
 ALL_FITTED = (True, True, True, True)
 _AT_REST_Q4_11 = 2048  # +1 g: what the estimator sees of a corner that is not fitted
 _NO_SENSOR_TEST = (_NC,) * len(SENSOR_KINDS)
+#: words of the DTC memory's snapshot (`DtcManager.snapshot`); the freeze frames follow
+DTC_SNAPSHOT_WORDS = len(DtcManager().snapshot())
 
 
 class CoreInput(NamedTuple):
@@ -82,7 +95,9 @@ class EcuCore:
         self.plausibility = PlausibilityBank()
         self.ride_monitor = RideMonitor()
         self.estimator.ride_trusted = [False] * 4  # until the monitor passes a corner
-        self.dtc = DtcManager(snapshot=dtc_snapshot)
+        dtc_words, ff_words = split_snapshot(dtc_snapshot)
+        self.dtc = DtcManager(snapshot=dtc_words)
+        self.freeze = FreezeFrames(N_DTC, ff_words)
         # held values; +1 g at rest until a sample arrives (forever for a corner not fitted)
         self._last_body = [_AT_REST_Q4_11] * 4
         self._last_wheel = [_AT_REST_Q4_11] * 4
@@ -90,9 +105,18 @@ class EcuCore:
 
     def start_operation_cycle(self) -> None:
         self.dtc.start_operation_cycle()
+        self.freeze.start_operation_cycle()
 
     def dtc_snapshot(self) -> tuple[int, ...]:
-        return self.dtc.snapshot()
+        """The non-volatile memory: the DTC memory's words, then the freeze frames'."""
+        return self.dtc.snapshot() + self.freeze.snapshot()
+
+    def clear_dtcs(self, index: int | None = None) -> None:
+        """ClearDiagnosticInformation: every DTC (None) or DTC ``index``, freeze frames too."""
+        if index is not None and not 0 <= index < N_DTC:
+            raise ValueError(f"DTC index must be 0..{N_DTC - 1}, got {index}")
+        self.dtc.clear(index)
+        self.freeze.clear(index)
 
     def step(self, inp: CoreInput) -> CoreOutput:
         ok = inp.sample_ok
@@ -145,6 +169,10 @@ class EcuCore:
                 s = SENSOR_FAULT if self._sensor_failing(c) else s
             corners.append(CornerStatus(s, est.reported_health_q15(c), est.conf_halfpct[c],
                                         est.sat[c].count, est.vrel_rms_raw(c)))
+        if self.dtc.n_tf_rose_u8:
+            for index in self.dtc.take_tf_rises():
+                self._freeze(index, inp, corners[DTC_TABLE[index].corner])
+        self.freeze.tick()
         return CoreOutput(tuple(corners), DTC_CODES, self.dtc.status_bytes(),  # type: ignore[arg-type]
                           self.dtc.amber_lamp())
 
@@ -169,8 +197,36 @@ class EcuCore:
         return reports, (ride_fresh[0] and v[0] != FAILED, ride_fresh[1] and v[1] != FAILED,
                          ride_fresh[2] and v[2] != FAILED, ride_fresh[3] and v[3] != FAILED)
 
+    def _freeze(self, index: int, inp: CoreInput, status: CornerStatus) -> None:
+        """Capture DTC ``index``'s freeze frame: its corner as this tick left it."""
+        c = DTC_TABLE[index].corner
+        est = self.estimator
+        self.freeze.capture(index, (
+            inp.speed_q9_7 if 0 <= inp.speed_q9_7 <= 0xFFFF else -1,
+            usat(status.state, 8), usat(status.health_q15, 16),
+            usat(status.confidence_halfpct, 8), usat(status.vrel_rms_q6_mmps, 16),
+            usat(est.ms_est_kg[c], 16), usat(est.ride_load_kg(c), 16),
+            usat(est.stop_frac_q15[c], 16), 1 if est.ride_trusted[c] else 0,
+            inp.body_q4_11[c], inp.wheel_q4_11[c], inp.ride_height_s12[c]))
+
     def _sensor_failing(self, c: int) -> bool:
         for kind in SENSOR_KINDS:
             if self.dtc.status_u8[int(kind) * N_CORNERS + c] & TF:
                 return True
         return False
+
+
+def split_snapshot(snapshot: tuple[int, ...] | None
+                    ) -> tuple[tuple[int, ...] | None, tuple[int, ...] | None]:
+    """(DTC memory words, freeze-frame words) of a stored snapshot; a snapshot of the DTC
+    memory alone (written before the freeze frames existed) restores with none."""
+    if snapshot is None:
+        return None, None
+    snapshot = tuple(snapshot)
+    if len(snapshot) == DTC_SNAPSHOT_WORDS:
+        return snapshot, None
+    want = DTC_SNAPSHOT_WORDS + FreezeFrames.snapshot_words(N_DTC)
+    if len(snapshot) != want:
+        raise ValueError(f"DTC snapshot has {len(snapshot)} words, expected {want} (or "
+                         f"{DTC_SNAPSHOT_WORDS} without freeze frames)")
+    return snapshot[:DTC_SNAPSHOT_WORDS], snapshot[DTC_SNAPSHOT_WORDS:]

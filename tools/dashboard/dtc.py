@@ -34,6 +34,27 @@ def dtc_text(code_raw: int) -> str:
     return f"{letter}{(high >> 4) & 0x3:d}{high & 0xF:X}{middle:02X}-{failure_type:02X}"
 
 
+def parse_dtc(text: str) -> int:
+    """The 3-byte DTC of ``dtc_text``'s form ("C1A00-92") or of a hex number ("0x5A0092");
+    ValueError naming what is wrong otherwise."""
+    t = text.strip()
+    if t[:2].lower() == "0x":
+        try:
+            code = int(t, 16)
+        except ValueError:
+            raise ValueError(f"DTC {text!r}: not a hex number") from None
+        if not 0 <= code <= 0xFFFFFF:
+            raise ValueError(f"DTC {text!r} is not a 3-byte value")
+        return code
+    head, sep, ftb = t.upper().partition("-")
+    digits = "0123456789ABCDEF"
+    if (not sep or len(head) != 5 or head[0] not in _SYSTEM_LETTERS or head[1] not in "0123"
+            or any(ch not in digits for ch in head[2:] + ftb) or len(ftb) != 2):
+        raise ValueError(f"DTC {text!r}: expected a code like C1A00-92 or 0x5A0092")
+    high = (_SYSTEM_LETTERS.index(head[0]) << 6) | (int(head[1]) << 4) | int(head[2], 16)
+    return (high << 16) | (int(head[3:5], 16) << 8) | int(ftb, 16)
+
+
 def status_bits(status_raw: int) -> tuple[str, ...]:
     """Names of the bits set in an ISO 14229-1 DTC status byte, bit 0 first."""
     if not 0 <= status_raw <= 0xFF:
