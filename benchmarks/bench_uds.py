@@ -10,7 +10,9 @@ bus (e.g. inside `shockbench bench`), to measure it under load. Per request kind
 median and p99 wall time of the client call (request out, response parsed), in ms:
 TesterPresent (single frames), ReadDTCInformation 0x02 (one DTC), 0x0A (44 DTCs, a
 179-byte response in 26 frames after a flow control), ReadDataByIdentifier of a corner's
-status (after one at-rest tick; not with --loopback, whose ECU gets no sample).
+status (after one at-rest tick; not with --loopback, whose ECU gets no sample), and in one
+process also 0x04 with both freeze frames of the FL damper DTC stored (an 80-byte
+response in 12 frames).
 """
 
 from __future__ import annotations
@@ -69,6 +71,8 @@ def in_process(n: int) -> None:
     node = EcuNode(core, ecu_bus.send)
     rest = (2048,) * 4
     node.last_output = core.step(CoreInput(0, rest, rest, (True,) * 4, -1))
+    for _ in range(2):  # a first and a latest freeze frame of FL's damper DTC (index 0)
+        core.freeze.capture(0, (6400, 3, 20000, 190, 1500, 580, 560, 100, 1, 2048, 2048, 0))
     endpoint = UdsEndpoint(UdsServer(NodeDiagnostics(node, core), time.monotonic),
                            ecu_bus.send)
     stop = threading.Event()
@@ -82,7 +86,13 @@ def in_process(n: int) -> None:
     tester_bus = can.Bus(interface="virtual", channel="bench-uds")
     try:
         with connect(tester_bus) as t:
-            _measure(_calls(t), n)
+            from ecu.core.dtc import DTC_CODES
+            from tools.diag_client import DtcRecord
+
+            fl = DtcRecord(DTC_CODES[0], 0)  # C1A00-92, the FL damper
+            calls = _calls(t)
+            calls["ReadDTCInformation 19 04 FF (2 records)"] = lambda: t.with_freeze_frames(fl)
+            _measure(calls, n)
     finally:
         stop.set()
         thread.join(5)
