@@ -17,12 +17,14 @@ import isotp
 
 from ecu.uds_server import UdsServer
 
-__all__ = ["FUNCTIONAL_ID", "PADDING", "REQUEST_ID", "RESPONSE_ID", "UdsEndpoint",
+__all__ = ["DIAGNOSTIC_IDS", "FUNCTIONAL_ID", "PADDING", "REQUEST_ID", "RESPONSE_ID", "UdsEndpoint",
            "check_ids", "isotp_params"]
 
 REQUEST_ID = 0x7A2  # physical request to this ECU (manufacturer range, not OBD's 0x7E0..)
 RESPONSE_ID = 0x7AA  # its responses (request + 8, as OBD pairs them)
 FUNCTIONAL_ID = 0x7DF  # functional request to all ECUs (ISO 15765-4)
+#: the default diagnostic (ISO-TP) ids: what a log or a listener sees of a UDS session
+DIAGNOSTIC_IDS = frozenset((REQUEST_ID, RESPONSE_ID, FUNCTIONAL_ID))
 PADDING = 0xCC
 
 

@@ -35,14 +35,16 @@ def test_listener_on_virtual_bus_and_bus_lost() -> None:
         tx.send(dtc_report(1, 0x5A0064, 0xAF, 0))
         tx.send(corrupted(damper_status("FR", "OK", 1 << 15, 0)))
         tx.send(can.Message(arbitration_id=0x7DF, is_extended_id=False, data=bytes(8)))
-        assert _wait_for(lambda: model.frames_total == 5)
+        tx.send(can.Message(arbitration_id=0x555, is_extended_id=False, data=bytes(8)))
+        assert _wait_for(lambda: model.frames_total == 6)
         with listener.lock:
             assert model.corners["RR"].state == "WORN"  # type: ignore[union-attr]
             assert round(model.corners["RR"].health_pct, 1) == 60.0  # type: ignore[union-attr]
             assert model.amber_lamp is True
             assert model.e2e_errors == {"DAMPER_STATUS_FR": 1}
-            assert model.unknown_frames == 1
-            assert model.stats().frames_per_s == 5.0
+            assert model.unknown_frames == 1  # 0x555
+            assert model.diagnostic_frames == 1  # 0x7DF: a functional UDS request
+            assert model.stats().frames_per_s == 6.0
         assert not listener.lost.is_set()
         rx.shutdown()  # the bus goes away under the Notifier
         assert _wait_for(listener.lost.is_set)

@@ -339,7 +339,8 @@ def test_faults_the_batch_engine_handles(short_frames: list[can.Message], tmp_pa
         assert doc["ecu"]["operation_cycles"] == 3
         assert doc["ecu"]["errors"] == {"E2ECounterError": 1}
     if name == "unknown-ids-and-error-frames":
-        assert doc["unknown_frames"] == 3 and doc["error_frames"] == 2
+        assert doc["unknown_frames"] == 2 and doc["error_frames"] == 2
+        assert doc["diagnostic_frames"] == 1  # 0x7DF: the UDS functional id
 
 
 def test_malformed_lines_and_a_wrapping_sample_tick(tmp_path: Path) -> None:

@@ -170,7 +170,10 @@ def summary_text(result: ReplayResult, doc: dict[str, Any]) -> str:
     lines = [
         f"{s.path}: {s.frames_read} frames read, {result.frames_used} used by the ECU, "
         f"{result.e2e_errors} E2E errors, {s.malformed_lines} malformed lines, "
-        f"{result.unknown_frames} unknown ids, {s.error_frames} error frames, "
+        f"{result.unknown_frames} unknown ids, "
+        + (f"{result.diagnostic_frames} diagnostic (UDS) frames, "
+           if result.diagnostic_frames else "")
+        + f"{s.error_frames} error frames, "
         f"{s.timestamps_backwards} timestamps backwards",
         f"  {result.log_duration_s:.1f} s of log, {result.node.get('ticks', 0)} ticks, "
         f"{result.distance_km:.2f} km",

@@ -13,11 +13,13 @@ from cantools.database.can import Database
 from cantools.database.can import Message as DbcMessage
 
 from dbc import CORNERS, e2e, load_database
+from ecu.uds_transport import DIAGNOSTIC_IDS
 from tools.dashboard.busload import frame_bits
 from tools.dashboard.model import (
     BusLost,
     DamperStatus,
     DashboardModel,
+    DiagnosticFrame,
     DtcReport,
     E2eError,
     Event,
@@ -78,6 +80,8 @@ class DashboardListener(can.Listener):
         try:
             dbc_msg = self.db.get_message_by_frame_id(msg.arbitration_id)
         except KeyError:
+            if not msg.is_extended_id and msg.arbitration_id in DIAGNOSTIC_IDS:
+                return DiagnosticFrame(msg.arbitration_id)
             return UnknownFrame(msg.arbitration_id)
         if msg.is_extended_id != dbc_msg.is_extended_frame:
             return UnknownFrame(msg.arbitration_id)

@@ -57,6 +57,13 @@ class UnknownFrame:
 
 
 @dataclass(frozen=True)
+class DiagnosticFrame:
+    """A UDS frame (ISO-TP) at the ECU's default diagnostic ids: a tester is talking."""
+
+    arbitration_id: int
+
+
+@dataclass(frozen=True)
 class BusLost:
     """The bus went away; no frames will follow."""
 
@@ -64,7 +71,7 @@ class BusLost:
 
 
 # None: a valid frame the dashboard counts but does not display (accelerometers, speed, ...).
-Frame = DamperStatus | DtcReport | E2eError | UnknownFrame | BusLost | None
+Frame = DamperStatus | DtcReport | E2eError | UnknownFrame | DiagnosticFrame | BusLost | None
 
 
 class Event(NamedTuple):
@@ -98,6 +105,7 @@ class BusStats:
     bus_load_pct: float  # over the last window
     unknown_frames: int
     e2e_errors: dict[str, int]
+    diagnostic_frames: int = 0
 
 
 class DashboardModel:
@@ -127,6 +135,7 @@ class DashboardModel:
         self.amber_lamp: bool | None = None
         self.bus_lost: str | None = None
         self.unknown_frames = 0
+        self.diagnostic_frames = 0
         self.e2e_errors: dict[str, int] = {}
         self.frames_total = 0
         self.bits_total = 0
@@ -161,6 +170,9 @@ class DashboardModel:
                     events += self._on_dtc_report(t_s, frame.accepted)
             elif isinstance(frame, UnknownFrame):
                 self.unknown_frames += 1
+                events = []
+            elif isinstance(frame, DiagnosticFrame):
+                self.diagnostic_frames += 1
                 events = []
             else:
                 events = []
@@ -256,6 +268,7 @@ class DashboardModel:
             bus_load_pct=self._load_pct(),
             unknown_frames=self.unknown_frames,
             e2e_errors=dict(self.e2e_errors),
+            diagnostic_frames=self.diagnostic_frames,
         )
 
     def duration_s(self) -> float:
@@ -292,6 +305,7 @@ class DashboardModel:
             "bitrate_bps": self.bitrate_bps,
             "time_scale": self.time_scale,
             "unknown_frames": self.unknown_frames,
+            "diagnostic_frames": self.diagnostic_frames,
             "e2e_errors": dict(sorted(self.e2e_errors.items())),
             "amber_lamp": self.amber_lamp,
             "corners": corners,

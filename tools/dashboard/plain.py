@@ -20,6 +20,7 @@ def format_summary(summary: dict[str, Any]) -> list[str]:
         f"summary: {summary['duration_s']:.1f} s, {summary['frames_total']} frames "
         f"({summary['frames_per_s']:.0f}/s), bus load {summary['bus_load_pct']:.1f} % "
         f"(peak {summary['bus_load_peak_pct']:.1f} %), unknown {summary['unknown_frames']}, "
+        f"diagnostic {summary.get('diagnostic_frames', 0)}, "
         f"E2E errors {sum(summary['e2e_errors'].values())}",
         f"summary: SERVICE DAMPER lamp {lamp}",
     ]

@@ -98,6 +98,7 @@ def stats_table(model: DashboardModel, now_s: float | None = None) -> Table:
     table.add_row(f"bus load @ {model.bitrate_bps // 1000} kbit/s", f"{stats.bus_load_pct:.1f} %")
     table.add_row("frames total", str(stats.frames_total))
     table.add_row("unknown frames", str(stats.unknown_frames))
+    table.add_row("diagnostic (UDS) frames", str(stats.diagnostic_frames))
     if stats.e2e_errors:
         for name, count in sorted(stats.e2e_errors.items()):
             table.add_row(f"E2E errors {name}", Text(str(count), style="red"))

@@ -26,7 +26,7 @@ from typing import Any
 import can
 
 from dbc import CORNERS, accel_sample_rate_hz, codec, load_database
-from ecu import io
+from ecu import io, uds_transport
 from ecu.node import EcuNode
 from tools.dashboard.dtc import dtc_text
 from tools.replay.logread import ReadStats, read_log
@@ -41,6 +41,7 @@ VALID_ESTIMATE_STATES = frozenset(k for k, v in STATE_NAMES.items() if v in ("OK
 CDTC = 0x08  # ISO 14229-1 confirmedDTC status bit
 HEALTH_ONE_Q15 = 1 << 15
 TICK_S = 1.0 / accel_sample_rate_hz()
+DIAGNOSTIC_IDS = uds_transport.DIAGNOSTIC_IDS  # UDS on ISO-TP (data frames), outside the DBC
 KNOWN_IDS = frozenset((m.frame_id, m.is_extended_frame) for m in load_database().messages)
 
 
@@ -129,7 +130,8 @@ class ReplayResult:
     stats: ReadStats
     frames_used: int = 0
     e2e_errors: int = 0
-    unknown_frames: int = 0  # ids the DBC does not know
+    unknown_frames: int = 0  # ids the DBC does not know (nor the UDS ids)
+    diagnostic_frames: int = 0  # UDS on ISO-TP at the default ids (DIAGNOSTIC_IDS)
     frames_other: int = 0  # DBC frames the ECU does not receive (e.g. its own outputs)
     log_start: float | None = None
     log_duration_s: float = 0.0
@@ -157,6 +159,7 @@ class ReplayResult:
             "malformed_lines": s.malformed_lines,
             "first_malformed": s.first_bad,
             "unknown_frames": self.unknown_frames,
+            "diagnostic_frames": self.diagnostic_frames,
             "frames_other": self.frames_other,
             "error_frames": s.error_frames,
             "remote_frames": s.remote_frames,
@@ -287,7 +290,10 @@ class Replayer:
             self.fed += 1
             self.node.on_frame(msg)
         elif (arb, msg.is_extended_id) not in KNOWN_IDS:
-            r.unknown_frames += 1
+            if not msg.is_extended_id and not msg.is_remote_frame and arb in DIAGNOSTIC_IDS:
+                r.diagnostic_frames += 1
+            else:
+                r.unknown_frames += 1
         else:
             r.frames_other += 1
             if self.keep_recorded and not msg.is_extended_id and arb in OUTPUT_IDS:

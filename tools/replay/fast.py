@@ -45,6 +45,7 @@ from ecu.node import (
     TickAligner,
 )
 from tools.replay.engine import (
+    DIAGNOSTIC_IDS,
     KNOWN_IDS,
     OUTPUT_IDS,
     OutputLog,
@@ -103,6 +104,7 @@ class Plan:
     duplicate_frames: int = 0
     resyncs: int = 0
     unknown_frames: int = 0
+    diagnostic_frames: int = 0
     frames_other: int = 0
     irregular: str | None = None  # why the tick-indexed route did not apply
 
@@ -113,7 +115,8 @@ class _Frames:
 
     rx: np.ndarray  # received by the node (bool, N)
     accel: np.ndarray  # received ACCEL frames
-    foreign: np.ndarray  # ids the DBC does not know
+    foreign: np.ndarray  # ids the DBC does not know, nor the UDS ids
+    diagnostic: np.ndarray  # UDS on ISO-TP at the default ids
     other: np.ndarray  # DBC frames the ECU does not receive
 
 
@@ -126,9 +129,14 @@ def _categories(table: FrameTable) -> _Frames:
     ext = (flags & FLAG_EXTENDED) != 0
     rx = ~err & ~ext & np.isin(ids, np.array(sorted(_rx_ids()), dtype=np.int64))
     known = np.array(sorted(2 * i + int(e) for i, e in KNOWN_IDS), dtype=np.int64)
-    foreign = ~err & ~rx & ~np.isin(2 * ids + ext, known)
+    unknown = ~err & ~rx & ~np.isin(2 * ids + ext, known)
+    remote = (flags & FLAG_REMOTE) != 0
+    diagnostic = unknown & ~ext & ~remote & np.isin(
+        ids, np.array(sorted(DIAGNOSTIC_IDS), dtype=np.int64))
+    foreign = unknown & ~diagnostic
     accel_ids = np.array([m.frame_id for m in ACCEL_MESSAGES], dtype=np.int64)
-    return _Frames(rx, rx & np.isin(ids, accel_ids), foreign, ~err & ~rx & ~foreign)
+    return _Frames(rx, rx & np.isin(ids, accel_ids), foreign, diagnostic,
+                   ~err & ~rx & ~unknown)
 
 
 def plan(table: FrameTable) -> Plan:
@@ -141,6 +149,7 @@ def plan(table: FrameTable) -> Plan:
         p.irregular = str(why)
     p.frames_in = int(cat.rx.sum())
     p.unknown_frames = int(cat.foreign.sum())
+    p.diagnostic_frames = int(cat.diagnostic.sum())
     p.frames_other = int(cat.other.sum())
     return p
 
@@ -557,6 +566,7 @@ def replay_batch(path: str | PathLike[str], core: Any, keep_outputs: bool = Fals
             gc.enable()
     r = ReplayResult(stats, engine="batch", engine_reason=p.irregular)
     r.unknown_frames = p.unknown_frames
+    r.diagnostic_frames = p.diagnostic_frames
     r.frames_other = p.frames_other
     if keep_recorded:
         r.recorded_outputs = table.kept
