@@ -8,11 +8,12 @@ from typing import Any
 
 from ecu.core.dtc import DTC_CODES, DTC_TABLE
 from ecu.core.freeze_frame import SnapshotRecord
-from ecu.node import EcuNode
-from ecu.uds_server import DID_DAMPER_STATUS, DID_LOAD, DID_SNAPSHOT_SENSORS, DID_SNAPSHOT_TIME
+from ecu.node import SPEED_STALE_TICKS, EcuNode
+from ecu.uds_server import DID_CYCLE_TIME, DID_DAMPER_STATUS, DID_LOAD, DID_SENSOR_COUNTS
 
-__all__ = ["NodeDiagnostics", "damper_status_bytes", "fault_detection_counter",
-           "load_status_bytes", "snapshot_record_data"]
+__all__ = ["NodeDiagnostics", "cycle_time_bytes", "damper_status_bytes",
+           "fault_detection_counter", "load_status_bytes", "sensor_counts_bytes",
+           "snapshot_record_data"]
 
 FDC_FAILED = 127  # ISO 14229-1 DTCFaultDetectionCounter at the failed threshold
 FDC_PASSED = -128  # ... at the passed threshold
@@ -48,24 +49,31 @@ def load_status_bytes(load_kg: int, ride_load_kg: int, near_stop_q15: int,
             + _clip(near_stop_q15, 0xFFFF).to_bytes(2, "big") + bytes((1 if ride_trusted else 0,)))
 
 
+def cycle_time_bytes(cycle_u16: int, tick_u32: int, speed_q9_7: int) -> bytes:
+    """DID 0xFD20: operation cycles since the clear (u16), ticks into that cycle (u32),
+    vehicle speed (u16, 1/128 km/h; 0xFFFF unknown)."""
+    speed = 0xFFFF if not 0 <= speed_q9_7 < 0xFFFF else speed_q9_7
+    return cycle_u16.to_bytes(2, "big") + tick_u32.to_bytes(4, "big") + speed.to_bytes(2, "big")
+
+
+def sensor_counts_bytes(body_q4_11: int, wheel_q4_11: int, ride_s12: int) -> bytes:
+    """DID 0xFD3c: body and wheel accelerometer counts, RIDE_HEIGHT raw (s16 each)."""
+    return b"".join(v.to_bytes(2, "big", signed=True) for v in (body_q4_11, wheel_q4_11, ride_s12))
+
+
 def snapshot_record_data(record: SnapshotRecord, corner: int) -> list[tuple[int, bytes]]:
-    """A freeze frame as (DID, data) pairs: DID_SNAPSHOT_TIME (operation cycles since the
-    clear u16, ticks into that cycle u32, vehicle speed u16 1/128 km/h with 0xFFFF unknown),
-    the corner's damper status and load DIDs as they read then, and DID_SNAPSHOT_SENSORS +
-    corner (body and wheel counts, ride-height raw; s16 each)."""
-    speed = 0xFFFF if record.speed_q9_7 < 0 else record.speed_q9_7
-    time = (record.cycle_u16.to_bytes(2, "big") + record.tick_u32.to_bytes(4, "big")
-            + speed.to_bytes(2, "big"))
-    sensors = b"".join(v.to_bytes(2, "big", signed=True)
-                       for v in (record.body_q4_11, record.wheel_q4_11, record.ride_s12))
-    return [(DID_SNAPSHOT_TIME, time),
+    """A freeze frame as (DID, data) pairs: DID_CYCLE_TIME, and the corner's damper status,
+    load and sensor-count DIDs, as they read on the step its DTC failed."""
+    time = cycle_time_bytes(record.cycle_u16, record.tick_u32, record.speed_q9_7)
+    sensors = sensor_counts_bytes(record.body_q4_11, record.wheel_q4_11, record.ride_s12)
+    return [(DID_CYCLE_TIME, time),
             (DID_DAMPER_STATUS + corner,
              damper_status_bytes(record.state_u8, record.health_u16, record.confidence_u8,
                                  record.vrel_rms_u16)),
             (DID_LOAD + corner,
              load_status_bytes(record.load_kg_u16, record.ride_load_kg_u16,
                                record.near_stop_u16, bool(record.ride_trusted_u8))),
-            (DID_SNAPSHOT_SENSORS + corner, sensors)]
+            (DID_SENSOR_COUNTS + corner, sensors)]
 
 
 class NodeDiagnostics:
@@ -129,6 +137,21 @@ class NodeDiagnostics:
         est = self.estimator
         return load_status_bytes(est.ms_est_kg[corner], est.ride_load_kg(corner),
                                  est.stop_frac_q15[corner], est.ride_trusted[corner])
+
+    def cycle_time(self) -> bytes:
+        """Cycles since the clear and ticks into this cycle (the freeze frames' clock), and
+        the VEHICLE_SPEED the node holds (unknown when stale, as the core is given it)."""
+        node, ff = self.node, self.core.freeze
+        fresh = node.speed_tick is not None and node.aligner.newest is not None and \
+            node.aligner.newest - node.speed_tick <= SPEED_STALE_TICKS
+        return cycle_time_bytes(ff.cycle_u16, ff.tick_u32, node.speed_q9_7 if fresh else -1)
+
+    def sensor_counts(self, corner: int) -> bytes | None:
+        """The corner's latest valid body and wheel counts and the ride value the estimator
+        holds; None before the first step."""
+        if self.node.last_output is None:
+            return None
+        return sensor_counts_bytes(*self.core.latest_samples(corner))
 
     def software_version(self) -> bytes:
         return self._version

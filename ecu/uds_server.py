@@ -14,8 +14,10 @@ Services (docs/dtc.md, "Reading and clearing the DTCs over UDS"):
   to -128..+127, lies in 1..126: prefailed, not yet failed).
 - 0x14 ClearDiagnosticInformation, groupOfDTC 0xFFFFFF (all groups) or one DTC of the table.
 - 0x22 ReadDataByIdentifier: ``DID_DAMPER_STATUS`` + corner (0xFD00..0xFD03), ``DID_LOAD``
-  + corner (0xFD10..0xFD13: what the corner's verdict rests on) and
-  ``DID_SOFTWARE_VERSION`` (0xF195), several DIDs per request.
+  + corner (0xFD10..0xFD13: what the corner's verdict rests on), ``DID_CYCLE_TIME``
+  (0xFD20), ``DID_SENSOR_COUNTS`` + corner (0xFD30..0xFD33: the latest valid raw samples)
+  and ``DID_SOFTWARE_VERSION`` (0xF195), several DIDs per request; the freeze frames hold
+  the same DIDs as they read when the DTC failed.
 
 Anything else gets the negative response ISO 14229-1 prescribes (0x7F, SID, NRC), checked
 in its order: service, length, sub-function, data. A functionally addressed request gets
@@ -29,7 +31,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 __all__ = [
-    "DID_DAMPER_STATUS", "DID_LOAD", "DID_SNAPSHOT_SENSORS", "DID_SNAPSHOT_TIME",
+    "DID_DAMPER_STATUS", "DID_LOAD", "DID_SENSOR_COUNTS", "DID_CYCLE_TIME",
     "DID_SOFTWARE_VERSION", "DiagnosticTarget", "NRC", "S3_SERVER_S", "SNAPSHOT_RECORDS",
     "STATUS_AVAILABILITY_MASK", "UdsServer",
 ]
@@ -39,8 +41,8 @@ STATUS_AVAILABILITY_MASK = 0xFF
 DTC_FORMAT_ISO14229_1 = 0x01  # DTCFormatIdentifier of reportNumberOfDTCByStatusMask
 DID_DAMPER_STATUS = 0xFD00  # + corner 0..3: state, health, confidence, relative velocity rms
 DID_LOAD = 0xFD10  # + corner 0..3: load estimate, ride load, near-stop share, ride trusted
-DID_SNAPSHOT_TIME = 0xFD20  # in freeze frames: cycles since the clear, ticks, speed
-DID_SNAPSHOT_SENSORS = 0xFD30  # + corner, in freeze frames: body, wheel, ride-height raw
+DID_CYCLE_TIME = 0xFD20  # cycles since the clear, ticks into this cycle, vehicle speed
+DID_SENSOR_COUNTS = 0xFD30  # + corner: body, wheel counts, ride-height raw
 DID_SOFTWARE_VERSION = 0xF195  # systemSupplierECUSoftwareVersionNumber (ISO 14229-1 C.1)
 CLEAR_ALL_GROUPS = 0xFFFFFF
 P2_SERVER_MS = 50  # response time the server guarantees (DiagnosticSessionControl record)
@@ -81,6 +83,8 @@ class DiagnosticTarget(Protocol):
     def clear_dtcs(self, index: int | None = None) -> None: ...
     def damper_status(self, corner: int) -> bytes | None: ...
     def load_status(self, corner: int) -> bytes: ...
+    def cycle_time(self) -> bytes: ...
+    def sensor_counts(self, corner: int) -> bytes | None: ...
     def software_version(self) -> bytes: ...
 
 
@@ -244,6 +248,13 @@ class UdsServer:
             return self.target.software_version()
         if 0 <= did - DID_LOAD < 4:
             return self.target.load_status(did - DID_LOAD)
+        if did == DID_CYCLE_TIME:
+            return self.target.cycle_time()
+        if 0 <= did - DID_SENSOR_COUNTS < 4:
+            counts = self.target.sensor_counts(did - DID_SENSOR_COUNTS)
+            if counts is None:  # no sample processed yet
+                raise _Negative(NRC.CONDITIONS_NOT_CORRECT)
+            return counts
         corner = did - DID_DAMPER_STATUS
         if 0 <= corner < 4:
             data = self.target.damper_status(corner)

@@ -54,6 +54,12 @@ class FakeMemory:
     def load_status(self, corner: int) -> bytes:
         return bytes((0x02, 0x44 + corner, 0x02, 0x40, 0x10, 0x00, 1))
 
+    def cycle_time(self) -> bytes:
+        return bytes((0, 3, 0, 0, 0x4E, 0x20, 0x25, 0x80))  # cycle 3, 20000 ticks, 75 km/h
+
+    def sensor_counts(self, corner: int) -> bytes | None:
+        return bytes((0x08, corner, 0xF8, 0x00, 0xFF, 0xEC)) if self.ready else None
+
     def software_version(self) -> bytes:
         return b"v1"
 
@@ -143,9 +149,14 @@ def test_read_data_by_identifier(server: UdsServer, memory: FakeMemory) -> None:
     assert ask(server, "22 FD 04") == "7F 22 31"
     assert ask(server, "22 FD 13") == "62 FD 13 02 47 02 40 10 00 01"  # 583 kg, 576 kg, 1/8
     assert ask(server, "22 FD 14") == "7F 22 31"
+    assert ask(server, "22 FD 20") == "62 FD 20 00 03 00 00 4E 20 25 80"
+    assert ask(server, "22 FD 32") == "62 FD 32 08 02 F8 00 FF EC"  # 2050, -2048, -20
+    assert ask(server, "22 FD 34") == "7F 22 31"
+    assert ask(server, "22 FD 21") == "7F 22 31"
     assert ask(server, "22 FD") == "7F 22 13"
     memory.ready = False  # no sample processed yet
     assert ask(server, "22 FD 00") == "7F 22 22"
+    assert ask(server, "22 FD 30") == "7F 22 22"
 
 
 def test_sessions_tester_present_and_s3(server: UdsServer, clock: Clock) -> None:

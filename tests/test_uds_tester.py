@@ -135,6 +135,17 @@ def test_read_confirmed_dtc_counters_status_then_clear(ecu_and_tester_bus, liste
         assert (s.state, s.health_q15, s.confidence_halfpct, s.vrel_rms_q6_mmps) == \
             (out.state, out.health_q15, out.confidence_halfpct, out.vrel_rms_q6_mmps)
         assert t.software_version().startswith("shockbench ")
+        assert t.sensor_counts(3) == (2048, 2048, 0)  # +1 g at rest, no ride height
+        assert t.cycle_time() == (0, 2, 0xFFFF)  # two steps of the first cycle, no speed
+        from tools.cmd_diag import _status, _text  # what `shockbench diag status` prints
+
+        shown = _status(t, None)  # type: ignore[arg-type]
+        assert (shown["operation_cycle"], shown["time_in_cycle_s"], shown["speed_kph"]) == \
+            (0, 0.01, None)
+        assert shown["corners"]["RR"]["body_counts"] == 2048
+        assert shown["corners"]["FL"]["state"] == codec.damper_state_names()[out.state]
+        assert _text("status", shown).splitlines()[0].endswith(
+            "operation cycle 0 since the clear, 0.0 s in, - km/h")
         est = ecu.core.estimator
         est.ms_est_kg[2] = 512  # as a solve would leave them
         est.stop_frac_q15[2] = 4096

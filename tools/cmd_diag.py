@@ -129,9 +129,15 @@ def _clear(t: Any, args: argparse.Namespace) -> dict[str, Any]:
 
 
 def _status(t: Any, args: argparse.Namespace) -> dict[str, Any]:
-    corners = {name: {**t.corner_status(c).as_dict(), **t.corner_load(c).as_dict()}
-               for c, name in enumerate(CORNERS)}
-    return {"software_version": t.software_version(), "corners": corners}
+    corners = {}
+    for c, name in enumerate(CORNERS):
+        body, wheel, ride = t.sensor_counts(c)
+        corners[name] = {**t.corner_status(c).as_dict(), **t.corner_load(c).as_dict(),
+                         "body_counts": body, "wheel_counts": wheel, "ride_height_mm": ride / 20}
+    cycle, ticks, speed = t.cycle_time()
+    return {"operation_cycle": cycle, "time_in_cycle_s": ticks / 200,
+            "speed_kph": None if speed == 0xFFFF else speed / 128,
+            "software_version": t.software_version(), "corners": corners}
 
 
 _ACTIONS = {"dtcs": _dtcs, "clear": _clear, "status": _status}
@@ -142,14 +148,17 @@ def _text(action: str, result: dict[str, Any]) -> str:
         what = "DTCs" if result["cleared"] == "all" else f"DTC {result['cleared']}"
         return f"{what} cleared; {result['remaining']} with a failed status bit now"
     if action == "status":
-        lines = [result["software_version"]]
+        speed = "-" if result["speed_kph"] is None else f"{result['speed_kph']:.1f}"
+        lines = [f"{result['software_version']}; operation cycle {result['operation_cycle']} "
+                 f"since the clear, {result['time_in_cycle_s']:.1f} s in, {speed} km/h"]
         for name, s in result["corners"].items():
             ride = (f"{s['ride_load_kg']} kg" if s["ride_load_kg"] else
                     "not used" if s["ride_trusted"] else "not trusted")
             lines.append(f"{name}: {s['state']:<16} health {s['health']:.3f}  confidence "
                          f"{s['confidence']:.0%}  vrel rms {s['vrel_rms_mmps']:.1f} mm/s  "
                          f"load {s['load_estimate_kg'] or '-'} kg (ride: {ride})  "
-                         f"near stop {s['near_stop']:.0%}")
+                         f"near stop {s['near_stop']:.0%}  counts body {s['body_counts']} "
+                         f"wheel {s['wheel_counts']}")
         return "\n".join(lines)
     rows = result["dtcs"]
     if not rows:

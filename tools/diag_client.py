@@ -17,10 +17,10 @@ from udsoncan.connections import PythonIsoTpConnection
 
 from ecu.core.dtc import DTC_TABLE
 from ecu.uds_server import (
+    DID_CYCLE_TIME,
     DID_DAMPER_STATUS,
     DID_LOAD,
-    DID_SNAPSHOT_SENSORS,
-    DID_SNAPSHOT_TIME,
+    DID_SENSOR_COUNTS,
     DID_SOFTWARE_VERSION,
     EXT_RECORDS,
 )
@@ -167,17 +167,17 @@ class Tester:
             by_record.setdefault(snap.record_number, {})[snap.did] = snap.data
         frames = []
         for number, dids in sorted(by_record.items()):
-            corner = next((did - DID_SNAPSHOT_SENSORS for did in dids
-                           if 0 <= did - DID_SNAPSHOT_SENSORS < 4), None)
-            need = None if corner is None else {DID_SNAPSHOT_TIME, DID_DAMPER_STATUS + corner,
-                                                DID_LOAD + corner, DID_SNAPSHOT_SENSORS + corner}
+            corner = next((did - DID_SENSOR_COUNTS for did in dids
+                           if 0 <= did - DID_SENSOR_COUNTS < 4), None)
+            need = None if corner is None else {DID_CYCLE_TIME, DID_DAMPER_STATUS + corner,
+                                                DID_LOAD + corner, DID_SENSOR_COUNTS + corner}
             if need is None or set(dids) != need:
                 raise udsoncan.exceptions.InvalidResponseException(
                     response, f"snapshot record {number} holds DIDs "
                     f"{sorted(hex(d) for d in dids)}, not the four of docs/dtc.md")
             assert corner is not None
-            cycle, ticks, speed = dids[DID_SNAPSHOT_TIME]
-            body, wheel, ride = dids[DID_SNAPSHOT_SENSORS + corner]
+            cycle, ticks, speed = dids[DID_CYCLE_TIME]
+            body, wheel, ride = dids[DID_SENSOR_COUNTS + corner]
             frames.append(FreezeFrame(number, cycle, ticks, speed,
                                       CornerStatus(*dids[DID_DAMPER_STATUS + corner]),
                                       CornerLoad(*dids[DID_LOAD + corner]), body, wheel, ride))
@@ -202,6 +202,21 @@ class Tester:
         assert response is not None
         return CornerLoad(*response.service_data.values[DID_LOAD + corner])
 
+    def cycle_time(self) -> tuple[int, int, int]:
+        """(operation cycles since the clear, ticks into this cycle, speed raw with 0xFFFF
+        unknown), DID 0xFD20."""
+        response = self.client.read_data_by_identifier(DID_CYCLE_TIME)
+        assert response is not None
+        cycle, ticks, speed = response.service_data.values[DID_CYCLE_TIME]
+        return int(cycle), int(ticks), int(speed)
+
+    def sensor_counts(self, corner: int) -> tuple[int, int, int]:
+        """(body counts, wheel counts, ride-height raw) of the corner, DID 0xFD3c."""
+        response = self.client.read_data_by_identifier(DID_SENSOR_COUNTS + corner)
+        assert response is not None
+        body, wheel, ride = response.service_data.values[DID_SENSOR_COUNTS + corner]
+        return int(body), int(wheel), int(ride)
+
     def software_version(self) -> str:
         response = self.client.read_data_by_identifier(DID_SOFTWARE_VERSION)
         assert response is not None
@@ -218,8 +233,8 @@ def connect(bus: can.BusABC, request_id: int = REQUEST_ID, response_id: int = RE
     config["data_identifiers"] = {
         **{DID_DAMPER_STATUS + c: ">BHBH" for c in range(4)},
         **{DID_LOAD + c: ">HHHB" for c in range(4)},
-        **{DID_SNAPSHOT_SENSORS + c: ">hhh" for c in range(4)},
-        DID_SNAPSHOT_TIME: ">HLH",
+        **{DID_SENSOR_COUNTS + c: ">hhh" for c in range(4)},
+        DID_CYCLE_TIME: ">HLH",
         DID_SOFTWARE_VERSION: _Remaining(),
     }
     config["dtc_snapshot_did_size"] = 2

@@ -111,6 +111,12 @@ class EcuCore:
         """The non-volatile memory: the DTC memory's words, then the freeze frames'."""
         return self.dtc.snapshot() + self.freeze.snapshot()
 
+    def latest_samples(self, corner: int) -> tuple[int, int, int]:
+        """(body, wheel) counts of the corner's latest valid sample (+1 g before one) and
+        the RIDE_HEIGHT raw the estimator holds (0: none, or forgotten)."""
+        return (self._last_body[corner], self._last_wheel[corner],
+                self.estimator.rh_held_s16[corner])
+
     def clear_dtcs(self, index: int | None = None) -> None:
         """ClearDiagnosticInformation: every DTC (None) or DTC ``index``, freeze frames too."""
         if index is not None and not 0 <= index < N_DTC:
