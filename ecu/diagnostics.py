@@ -85,6 +85,7 @@ class NodeDiagnostics:
         self.core = core  # ecu.core.pipeline.EcuCore
         self.dtc = core.dtc
         self.estimator = core.estimator
+        self.reset_requested: int | None = None  # ECUReset type, for the owner to perform
         try:
             version = metadata.version("shockbench")
         except metadata.PackageNotFoundError:
@@ -155,3 +156,6 @@ class NodeDiagnostics:
 
     def software_version(self) -> bytes:
         return self._version
+
+    def request_reset(self, reset_type: int) -> None:
+        self.reset_requested = reset_type

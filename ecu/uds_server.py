@@ -5,6 +5,8 @@ Services (docs/dtc.md, "Reading and clearing the DTCs over UDS"):
 - 0x10 DiagnosticSessionControl: default (0x01) and extended (0x03) session; the extended
   session falls back to default after ``S3_SERVER_S`` without a request.
 - 0x3E TesterPresent (0x00, with or without suppressPosRspMsgIndicationBit).
+- 0x11 ECUReset: hardReset (0x01) and softReset (0x03). The target is asked for the reset;
+  its owner performs it after the response has gone out (ISO 14229-1 10.3).
 - 0x19 ReadDTCInformation: 0x01 reportNumberOfDTCByStatusMask, 0x02 reportDTCByStatusMask,
   0x03 reportDTCSnapshotIdentification and 0x04 reportDTCSnapshotRecordByDTCNumber (freeze
   frames: record 0x01 the first failure since the clear, 0x02 the latest; 0xFF both; each
@@ -48,6 +50,8 @@ CLEAR_ALL_GROUPS = 0xFFFFFF
 P2_SERVER_MS = 50  # response time the server guarantees (DiagnosticSessionControl record)
 P2_STAR_SERVER_10MS = 500  # 5 s, after a responsePending (never sent here)
 S3_SERVER_S = 5.0  # a non-default session without a request this long ends (ISO 14229-2)
+RESET_HARD = 0x01  # ECUReset resetType: as a power cycle
+RESET_SOFT = 0x03  # ... restart of the application (here the same: the core restarts)
 SESSION_DEFAULT = 0x01
 SESSION_EXTENDED = 0x03
 # extended data records of 0x19 0x06: record number -> the DtcManager counter it reports
@@ -86,6 +90,7 @@ class DiagnosticTarget(Protocol):
     def cycle_time(self) -> bytes: ...
     def sensor_counts(self, corner: int) -> bytes | None: ...
     def software_version(self) -> bytes: ...
+    def request_reset(self, reset_type: int) -> None: ...
 
 
 class _Negative(Exception):
@@ -135,6 +140,14 @@ class UdsServer:
         self.session = sub
         return bytes((0x50, sub)) + P2_SERVER_MS.to_bytes(2, "big") + \
             P2_STAR_SERVER_10MS.to_bytes(2, "big")
+
+    def _ecu_reset(self, req: bytes) -> bytes:
+        _length(req, 2)
+        reset_type = req[1] & 0x7F
+        if reset_type not in (RESET_HARD, RESET_SOFT):
+            raise _Negative(NRC.SUBFUNCTION_NOT_SUPPORTED)
+        self.target.request_reset(reset_type)
+        return bytes((0x51, reset_type))
 
     def _tester_present(self, req: bytes) -> bytes:
         _length(req, 2)
@@ -271,12 +284,13 @@ def _length(req: bytes, n: int) -> None:
 
 _HANDLERS: dict[int, Callable[[UdsServer, bytes], bytes]] = {
     0x10: UdsServer._session_control,
+    0x11: UdsServer._ecu_reset,
     0x14: UdsServer._clear,
     0x19: UdsServer._read_dtc_information,
     0x22: UdsServer._read_data,
     0x3E: UdsServer._tester_present,
 }
-_WITH_SUBFUNCTION = {0x10, 0x3E}  # 0x19 has no suppressPosRspMsgIndicationBit
+_WITH_SUBFUNCTION = {0x10, 0x11, 0x3E}  # 0x19 has no suppressPosRspMsgIndicationBit
 _READ_DTC: dict[int, Callable[[UdsServer, bytes], bytes]] = {
     0x01: UdsServer._dtc_count,
     0x02: UdsServer._dtc_by_status,

@@ -18,6 +18,7 @@ class FakeMemory:
         self.fdc = [127, 0, 42]
         self.cleared = 0
         self.last_clear: int | None = -1
+        self.resets: list[int] = []
         self.ready = True
 
     def dtc_codes(self) -> tuple[int, ...]:
@@ -62,6 +63,9 @@ class FakeMemory:
 
     def software_version(self) -> bytes:
         return b"v1"
+
+    def request_reset(self, reset_type: int) -> None:
+        self.resets.append(reset_type)
 
 
 class Clock:
@@ -174,6 +178,17 @@ def test_sessions_tester_present_and_s3(server: UdsServer, clock: Clock) -> None
     assert ask(server, "10 02") == "7F 10 12"  # programming session: not supported
     assert ask(server, "10 81") is None  # default session, response suppressed
     assert server.session == 1
+
+
+def test_ecu_reset(server: UdsServer, memory: FakeMemory) -> None:
+    assert ask(server, "11 01") == "51 01"  # hardReset
+    assert ask(server, "11 83") is None  # softReset, suppressPosRspMsgIndicationBit
+    assert memory.resets == [1, 3]
+    assert ask(server, "11 02") == "7F 11 12"  # keyOffOnReset: not supported
+    assert ask(server, "11 02", functional=True) is None
+    assert ask(server, "11") == "7F 11 13"
+    assert ask(server, "11 01 00") == "7F 11 13"
+    assert memory.resets == [1, 3]
 
 
 def test_negative_responses_and_their_order(server: UdsServer) -> None:

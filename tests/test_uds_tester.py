@@ -25,7 +25,7 @@ from ecu.core.dtc import (
     dtc_code,
     dtc_index,
 )
-from ecu.core.pipeline import CoreInput, EcuCore
+from ecu.core.pipeline import DTC_SNAPSHOT_WORDS, CoreInput, EcuCore
 from ecu.diagnostics import NodeDiagnostics
 from ecu.dtc_store import load_snapshot, save_snapshot
 from ecu.node import EcuNode
@@ -227,6 +227,15 @@ def test_diag_processes_read_and_clear_the_ecus_persisted_dtc(
         assert rows[0]["freeze_frames"] == [] and rows[0]["occurrences"] == 0
         r = _diag("dtcs", "--freeze-frames")
         assert r.returncode == 0 and "no freeze frame stored" in r.stdout, r.stdout + r.stderr
+        # ECUReset: the ECU saves, restarts from its memory, and the DTC is still there
+        r = _diag("reset")
+        assert r.returncode == 0 and "ECU reset (hard)" in r.stdout, r.stdout + r.stderr
+        wait_for(tmp_path / "ecu.log", "ECUReset 0x01: restarted", procs["ecu"], 20)
+        r = _diag("dtcs", "--json")
+        assert r.returncode == 0, r.stderr
+        assert [row["dtc"] for row in json.loads(r.stdout)["dtcs"]] == ["C1A00-92"]
+        stored = load_snapshot(store).snapshot  # the reset saved the freeze frames' words too
+        assert stored is not None and len(stored) > DTC_SNAPSHOT_WORDS
         r = _diag("status")  # no sample yet: conditionsNotCorrect, named
         assert r.returncode == 1 and "ConditionsNotCorrect" in r.stderr.replace(" ", ""), \
             r.stderr

@@ -3,6 +3,7 @@
     shockbench diag dtcs [--all | --mask 0x09] [--counters] [--freeze-frames] [--json]
     shockbench diag clear [--dtc C1A00-92]
     shockbench diag status [--json]
+    shockbench diag reset [--soft]
 
 `dtcs` reads the DTCs whose status has a bit of the mask set (default 0x2F: failed now,
 this cycle, pending, confirmed or since the last clear), or every supported DTC with
@@ -12,7 +13,9 @@ and last failed: time, speed, damper status, load, raw sensor counts). `clear` i
 ClearDiagnosticInformation for all groups, or for the one DTC of --dtc. `status` reads
 each corner's damper state, health and confidence, what its verdict rests on (the load
 estimate, the ride-height load, the time near the bumpstop) and the ECU's software version.
-Exit 1 when the ECU does not answer or refuses (the negative response code is named).
+`reset` is ECUReset (hard, or soft with --soft): the ECU saves its DTC memory and
+restarts from it. Exit 1 when the ECU does not answer or refuses (the negative response
+code is named).
 """
 
 from __future__ import annotations
@@ -36,7 +39,7 @@ def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
     parser = subparsers.add_parser(
         "diag", help="read and clear the ECU's DTCs over UDS",
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("action", choices=("dtcs", "clear", "status"))
+    parser.add_argument("action", choices=("dtcs", "clear", "status", "reset"))
     group = parser.add_mutually_exclusive_group()
     group.add_argument("--mask", type=_mask, default=DEFAULT_MASK, metavar="BYTE",
                        help=f"status mask for dtcs (default {DEFAULT_MASK:#04x})")
@@ -48,6 +51,7 @@ def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
                         help="dtcs: each DTC's snapshot records (first and latest failure)")
     parser.add_argument("--dtc", type=_dtc, metavar="CODE",
                         help="clear: only this DTC (C1A00-92 or 0x5A0092)")
+    parser.add_argument("--soft", action="store_true", help="reset: a soft reset (0x03)")
     parser.add_argument("--timeout-s", type=float, default=2.0,
                         help="response timeout (default 2 s)")
     parser.add_argument("--json", action="store_true", help="machine-readable output")
@@ -78,6 +82,8 @@ def run(args: argparse.Namespace) -> int:
         raise CliError("--dtc goes with clear")
     if (args.counters or args.freeze_frames) and args.action != "dtcs":
         raise CliError("--counters and --freeze-frames go with dtcs")
+    if args.soft and args.action != "reset":
+        raise CliError("--soft goes with reset")
     try:
         bus = canbus.open_bus(args, autostart=False)
     except canbus.BusError as err:
@@ -140,10 +146,17 @@ def _status(t: Any, args: argparse.Namespace) -> dict[str, Any]:
             "software_version": t.software_version(), "corners": corners}
 
 
-_ACTIONS = {"dtcs": _dtcs, "clear": _clear, "status": _status}
+def _reset(t: Any, args: argparse.Namespace) -> dict[str, Any]:
+    t.reset(soft=args.soft)
+    return {"reset": "soft" if args.soft else "hard"}
+
+
+_ACTIONS = {"dtcs": _dtcs, "clear": _clear, "status": _status, "reset": _reset}
 
 
 def _text(action: str, result: dict[str, Any]) -> str:
+    if action == "reset":
+        return f"ECU reset ({result['reset']}); it restarts from its stored DTC memory"
     if action == "clear":
         what = "DTCs" if result["cleared"] == "all" else f"DTC {result['cleared']}"
         return f"{what} cleared; {result['remaining']} with a failed status bit now"

@@ -4,7 +4,9 @@ Receives ACCEL_<C>, RIDE_HEIGHT, VEHICLE_SPEED and OPERATION_CYCLE, runs the int
 (ecu.core EcuCore) per 200 Hz tick, sends DAMPER_STATUS_<C> every 100 ms of sample time and
 DTC_REPORT on change and every 1 s, and persists the DTC snapshot when it changes. Serves
 UDS (ISO 14229-1 over ISO-TP) on 0x7A2 / 0x7AA, functional 0x7DF: read and clear the DTCs,
-read the damper status (`shockbench diag`).
+read the damper status, reset the ECU (`shockbench diag`). An ECUReset finishes the pending
+ticks, saves the DTC memory and restarts the core from it (--no-persist: cleared), as a
+power cycle would.
 SIGTERM / SIGINT: finish the pending ticks, send a last status, save, exit 0.
 """
 
@@ -173,6 +175,27 @@ def build_uds(node: EcuNode, core: Any, send: Any, args: argparse.Namespace) -> 
                        warn=node.warn)
 
 
+def attach(core: Any, bus: Any, store: SnapshotStore | None,
+           args: argparse.Namespace) -> tuple[EcuNode, Any]:
+    """The node around `core` on `bus`, and its UDS endpoint (None with --no-uds)."""
+    node = EcuNode(core, bus.send, save_snapshot=store.save if store else None)
+    return node, None if args.no_uds else build_uds(node, core, bus.send, args)
+
+
+def _summed(summaries: list[dict[str, Any]]) -> dict[str, Any]:
+    """Counters of the node (or endpoint) summaries before and after resets, added up."""
+    out: dict[str, Any] = {}
+    for s in summaries:
+        for key, value in s.items():
+            if isinstance(value, dict):
+                merged = out.setdefault(key, {})
+                for k, v in value.items():
+                    merged[k] = merged.get(k, 0) + v
+            else:
+                out[key] = out.get(key, 0) + value
+    return out
+
+
 def run(args: argparse.Namespace) -> int:
     store: SnapshotStore | None = None
     snapshot = None
@@ -202,16 +225,25 @@ def run(args: argparse.Namespace) -> int:
         bus = canbus.open_bus(args, can_filters=rx_filters(uds_ids))
     except canbus.BusError as err:
         raise CliError(str(err)) from None
-    node = EcuNode(core, bus.send, save_snapshot=store.save if store else None)
-    diag = None if args.no_uds else build_uds(node, core, bus.send, args)
+    node, diag = attach(core, bus, store, args)
     print(f"shockbench ecu: running on {bus.channel_info}", file=sys.stderr, flush=True)
     status = 0
+    earlier: list[tuple[dict[str, Any], dict[str, Any] | None]] = []  # before each reset
     try:
         with stop_on_signals() as stop, canbus.bus_errors(bus):
             last_rx = time.monotonic()
             while not stop.is_set():
                 msg = bus.recv(diag.wait_s(0.05) if diag is not None else 0.05)
                 if diag is not None and diag.take(msg):
+                    reset_type = diag.server.target.reset_requested
+                    if reset_type is not None:  # ECUReset: the response has gone out
+                        node.finish()
+                        earlier.append((node.summary(), diag.summary()))
+                        core = core_from_store(args, store, store.load() if store else None)
+                        node, diag = attach(core, bus, store, args)
+                        print(f"shockbench ecu: ECUReset {reset_type:#04x}: restarted, DTC "
+                              f"memory {'from ' + str(store.path) if store else 'cleared'}",
+                              file=sys.stderr, flush=True)
                     continue
                 if msg is not None:
                     node.on_frame(msg)
@@ -227,9 +259,10 @@ def run(args: argparse.Namespace) -> int:
             node.finish()
     finally:
         canbus.shutdown_quietly(bus)
-    summary = node.summary()
+    summary = _summed([s for s, _ in earlier] + [node.summary()])
+    summary["resets"] = len(earlier)
     if diag is not None:
-        summary["uds"] = diag.summary()
+        summary["uds"] = _summed([u for _, u in earlier if u is not None] + [diag.summary()])
     if args.json:
         print(json.dumps(summary))
     else:

@@ -188,6 +188,10 @@ class Tester:
         assert response is not None
         return int(response.service_data.dtc_count or 0)
 
+    def reset(self, soft: bool = False) -> None:
+        """ECUReset: hard (0x01) or soft (0x03); the ECU restarts after its response."""
+        self.client.ecu_reset(0x03 if soft else 0x01)
+
     def clear(self, code: int = 0xFFFFFF) -> None:
         """ClearDiagnosticInformation: every DTC (0xFFFFFF) or the one DTC ``code``."""
         self.client.clear_dtc(code)
