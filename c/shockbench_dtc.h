@@ -6,8 +6,9 @@
  * Table (docs/dtc.md): DTC index = kind * 4 + corner (FL FR RL RR); kind 0 is the service
  * damper, kinds 1..8 the sensor tests in SB_SENSOR_KINDS order, 9 the load, 10 the ride
  * height. Memory: 44 x (status u8, debounce s16, three u8 cycle counters, one u8 flag) plus
- * two bytes: 310 bytes, no dynamic allocation. Persisting it is the caller's (one struct;
- * after loading, call sb_dtc_power_up, as DtcManager(snapshot=...) does).
+ * three bytes: 311 bytes (sizeof 312 with padding), no dynamic allocation. Persisting it
+ * is the caller's (one struct; after loading, call sb_dtc_power_up, as
+ * DtcManager(snapshot=...) does).
  */
 #ifndef SHOCKBENCH_DTC_H
 #define SHOCKBENCH_DTC_H
@@ -67,6 +68,7 @@ typedef struct {
     uint8_t tf_rose[SB_N_DTC]; /* testFailed rose since the last sb_dtc_take_tf_rises */
     uint8_t n_tf_rose_u8;
     uint8_t ignition_on;
+    uint8_t dtc_setting_on; /* ControlDTCSetting: 0 freezes every DTC against reports */
 } sb_dtc_t;
 
 static inline void sb_dtc_set_kind(sb_dtc_config_t *cfg, int kind, int16_t inc,
@@ -157,6 +159,7 @@ static inline void sb_dtc_init(sb_dtc_t *m) {
     }
     m->n_tf_rose_u8 = 0;
     m->ignition_on = 1;
+    m->dtc_setting_on = 1;
     sb_dtc_start_cycle_(m);
 }
 
@@ -167,6 +170,7 @@ static inline void sb_dtc_power_up(sb_dtc_t *m, const sb_dtc_config_t *cfg) {
     for (i = 0; i < SB_N_DTC; i++) m->tf_rose[i] = 0;
     m->n_tf_rose_u8 = 0;
     m->ignition_on = 1;
+    m->dtc_setting_on = 1;
     sb_dtc_start_cycle_(m);
 }
 
@@ -228,8 +232,8 @@ static inline void sb_dtc_qualified_failed_(sb_dtc_t *m, const sb_dtc_config_t *
 static inline int sb_dtc_report(sb_dtc_t *m, const sb_dtc_config_t *cfg, int index,
                                 int result) {
     const sb_debounce_t *deb = &cfg->debounce[index / SB_DTC_CORNERS];
-    int32_t cnt = m->debounce_s16[index];
-    if (result == SB_NOT_COMPLETE || !m->ignition_on) return 0; /* frozen */
+    int32_t cnt = m->debounce_s16[index]; /* frozen: not complete, ignition off, setting off */
+    if (result == SB_NOT_COMPLETE || !m->ignition_on || !m->dtc_setting_on) return 0;
     if ((result == SB_PASSED || result == SB_PREPASSED) && cnt == deb->pass_threshold &&
         !(m->status_u8[index] & (SB_TF | SB_TNCTOC | SB_TNCSLC))) {
         return 0; /* passed and qualified already */

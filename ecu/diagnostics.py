@@ -159,3 +159,6 @@ class NodeDiagnostics:
 
     def request_reset(self, reset_type: int) -> None:
         self.reset_requested = reset_type
+
+    def set_dtc_setting(self, on: bool) -> None:
+        self.dtc.dtc_setting_on = on

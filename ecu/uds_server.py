@@ -5,6 +5,9 @@ Services (docs/dtc.md, "Reading and clearing the DTCs over UDS"):
 - 0x10 DiagnosticSessionControl: default (0x01) and extended (0x03) session; the extended
   session falls back to default after ``S3_SERVER_S`` without a request.
 - 0x3E TesterPresent (0x00, with or without suppressPosRspMsgIndicationBit).
+- 0x85 ControlDTCSetting: off (0x02) freezes every DTC against monitor reports, on (0x01)
+  resumes; only in the extended session (else 0x7F), optionally with groupOfDTC FFFFFF;
+  back to the default session (10 01, or S3 running out) switches it on again.
 - 0x11 ECUReset: hardReset (0x01) and softReset (0x03). The target is asked for the reset;
   its owner performs it after the response has gone out (ISO 14229-1 10.3).
 - 0x19 ReadDTCInformation: 0x01 reportNumberOfDTCByStatusMask, 0x02 reportDTCByStatusMask,
@@ -50,6 +53,8 @@ CLEAR_ALL_GROUPS = 0xFFFFFF
 P2_SERVER_MS = 50  # response time the server guarantees (DiagnosticSessionControl record)
 P2_STAR_SERVER_10MS = 500  # 5 s, after a responsePending (never sent here)
 S3_SERVER_S = 5.0  # a non-default session without a request this long ends (ISO 14229-2)
+DTC_SETTING_ON = 0x01  # ControlDTCSetting DTCSettingType
+DTC_SETTING_OFF = 0x02
 RESET_HARD = 0x01  # ECUReset resetType: as a power cycle
 RESET_SOFT = 0x03  # ... restart of the application (here the same: the core restarts)
 SESSION_DEFAULT = 0x01
@@ -65,15 +70,18 @@ SNAPSHOT_ALL_RECORDS = 0xFF
 class NRC:
     """ISO 14229-1 negative response codes used here (Table A.1)."""
 
+    GENERAL_REJECT = 0x10
     SERVICE_NOT_SUPPORTED = 0x11
     SUBFUNCTION_NOT_SUPPORTED = 0x12
     INCORRECT_LENGTH = 0x13
     CONDITIONS_NOT_CORRECT = 0x22
     REQUEST_OUT_OF_RANGE = 0x31
+    SERVICE_NOT_SUPPORTED_IN_ACTIVE_SESSION = 0x7F
 
 
 _SUPPRESSED_WHEN_FUNCTIONAL = {NRC.SERVICE_NOT_SUPPORTED, NRC.SUBFUNCTION_NOT_SUPPORTED,
-                               NRC.REQUEST_OUT_OF_RANGE}
+                               NRC.REQUEST_OUT_OF_RANGE,
+                               NRC.SERVICE_NOT_SUPPORTED_IN_ACTIVE_SESSION}
 
 
 class DiagnosticTarget(Protocol):
@@ -91,6 +99,7 @@ class DiagnosticTarget(Protocol):
     def sensor_counts(self, corner: int) -> bytes | None: ...
     def software_version(self) -> bytes: ...
     def request_reset(self, reset_type: int) -> None: ...
+    def set_dtc_setting(self, on: bool) -> None: ...
 
 
 class _Negative(Exception):
@@ -115,7 +124,7 @@ class UdsServer:
             return None
         now = self.clock_s()
         if self.session != SESSION_DEFAULT and now - self.last_request_s > S3_SERVER_S:
-            self.session = SESSION_DEFAULT
+            self._enter_session(SESSION_DEFAULT)
         self.last_request_s = now
         sid = request[0]
         suppress = False
@@ -137,9 +146,27 @@ class UdsServer:
         sub = req[1] & 0x7F
         if sub not in (SESSION_DEFAULT, SESSION_EXTENDED):
             raise _Negative(NRC.SUBFUNCTION_NOT_SUPPORTED)
-        self.session = sub
+        self._enter_session(sub)
         return bytes((0x50, sub)) + P2_SERVER_MS.to_bytes(2, "big") + \
             P2_STAR_SERVER_10MS.to_bytes(2, "big")
+
+    def _enter_session(self, session: int) -> None:
+        if session == SESSION_DEFAULT:
+            self.target.set_dtc_setting(True)  # ISO 14229-1: DTC setting ends with the session
+        self.session = session
+
+    def _control_dtc_setting(self, req: bytes) -> bytes:
+        if self.session == SESSION_DEFAULT:  # ISO 14229-1: before the length check
+            raise _Negative(NRC.SERVICE_NOT_SUPPORTED_IN_ACTIVE_SESSION)
+        if len(req) not in (2, 5):
+            raise _Negative(NRC.INCORRECT_LENGTH)
+        setting = req[1] & 0x7F
+        if setting not in (DTC_SETTING_ON, DTC_SETTING_OFF):
+            raise _Negative(NRC.SUBFUNCTION_NOT_SUPPORTED)
+        if len(req) == 5 and int.from_bytes(req[2:5], "big") != CLEAR_ALL_GROUPS:
+            raise _Negative(NRC.REQUEST_OUT_OF_RANGE)
+        self.target.set_dtc_setting(setting == DTC_SETTING_ON)
+        return bytes((0xC5, setting))
 
     def _ecu_reset(self, req: bytes) -> bytes:
         _length(req, 2)
@@ -289,8 +316,9 @@ _HANDLERS: dict[int, Callable[[UdsServer, bytes], bytes]] = {
     0x19: UdsServer._read_dtc_information,
     0x22: UdsServer._read_data,
     0x3E: UdsServer._tester_present,
+    0x85: UdsServer._control_dtc_setting,
 }
-_WITH_SUBFUNCTION = {0x10, 0x11, 0x3E}  # 0x19 has no suppressPosRspMsgIndicationBit
+_WITH_SUBFUNCTION = {0x10, 0x11, 0x3E, 0x85}  # 0x19 has no suppressPosRspMsgIndicationBit
 _READ_DTC: dict[int, Callable[[UdsServer, bytes], bytes]] = {
     0x01: UdsServer._dtc_count,
     0x02: UdsServer._dtc_by_status,

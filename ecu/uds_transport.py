@@ -15,7 +15,7 @@ from collections.abc import Callable
 import can
 import isotp
 
-from ecu.uds_server import UdsServer
+from ecu.uds_server import NRC, UdsServer
 
 __all__ = ["DIAGNOSTIC_IDS", "FUNCTIONAL_ID", "PADDING", "REQUEST_ID", "RESPONSE_ID", "UdsEndpoint",
            "check_ids", "isotp_params"]
@@ -128,7 +128,7 @@ class UdsEndpoint:
             return self.server.handle(request, functional=functional)
         except Exception as err:  # noqa: BLE001 - a diagnostic request must not stop the ECU
             self._error(err)
-            return bytes((0x7F, request[0], 0x10)) if request else None
+            return bytes((0x7F, request[0], NRC.GENERAL_REJECT)) if request else None
 
     def wait_s(self, idle_s: float) -> float:
         """How long the receive loop may block: idle_s, or less while a multi-frame

@@ -1,8 +1,9 @@
 """c/shockbench_dtc.h against ecu/core/dtc.DtcManager: the same status bytes, debounce
 counters, cycle counters, ignition, lamp, damper enable conditions and testFailed rises after
 every operation of random report sequences (steps, single reports, ignition edges, operation
-cycles, clears of all or one DTC, power-ups), with the default and with random
-configurations; built with -fsanitize=undefined, so a signed overflow fails the run."""
+cycles, clears of all or one DTC, power-ups, ControlDTCSetting off / on), with the default
+and with random configurations; built with -fsanitize=undefined, so a signed overflow fails
+the run."""
 
 from __future__ import annotations
 
@@ -39,7 +40,7 @@ static void print_state(void) {
     for (i = 0; i < SB_N_DTC; i++) printf("%u ", m.failed_cycles_u8[i]);
     for (i = 0; i < SB_N_DTC; i++) printf("%u ", m.healing_cycles_u8[i]);
     for (i = 0; i < SB_N_DTC; i++) printf("%u ", m.aging_cycles_u8[i]);
-    printf("%u %d", m.ignition_on, sb_dtc_amber_lamp(&m));
+    printf("%u %u %d", m.ignition_on, m.dtc_setting_on, sb_dtc_amber_lamp(&m));
     for (c = 0; c < SB_DTC_CORNERS; c++) printf(" %d", sb_dtc_damper_enabled(&m, &cfg, c));
     n = sb_dtc_take_tf_rises(&m, rises);
     printf(" |");
@@ -104,6 +105,9 @@ int main(void) {
             sb_dtc_clear(&m, a);
         } else if (op[0] == 'P') {
             sb_dtc_power_up(&m, &cfg);
+        } else if (op[0] == 'T') {
+            if (scanf("%d", &a) != 1) return 2;
+            m.dtc_setting_on = (uint8_t)a;
         } else if (op[0] == 'G') {
             for (k = 0; k < SB_DTC_KINDS; k++) {
                 const sb_debounce_t *d = &cfg.debounce[k];
@@ -140,7 +144,8 @@ def _state(m: DtcManager) -> str:
     rises = "".join(f" {i}" for i in m.take_tf_rises())
     words = (m.status_u8 + m.debounce_s16 + m.failed_cycles_u8 + m.healing_cycles_u8
              + m.aging_cycles_u8)
-    return (" ".join(str(v) for v in words) + f" {int(m.ignition_on)} {int(m.amber_lamp())} "
+    return (" ".join(str(v) for v in words)
+            + f" {int(m.ignition_on)} {int(m.dtc_setting_on)} {int(m.amber_lamp())} "
             + enabled + " |" + rises)
 
 
@@ -193,8 +198,10 @@ def _sequence(rng: random.Random, n_ops: int) -> list[tuple[str, tuple[int, ...]
             ops.append(("C", ()))
         elif u < 0.96:
             ops.append(("I", (rng.randint(0, 1),)))
-        elif u < 0.98:
+        elif u < 0.975:
             ops.append(("X", (rng.randrange(-1, N_DTC),)))
+        elif u < 0.985:
+            ops.append(("T", (int(rng.random() < 0.6),)))  # ControlDTCSetting
         else:
             ops.append(("P", ()))
         if rng.random() < 0.01:
@@ -220,6 +227,8 @@ def _python(cfg: DtcConfig, ops: list[tuple[str, tuple[int, ...]]]) -> list[str]
             m.clear(None if args[0] < 0 else args[0])
         elif op == "P":
             m = DtcManager(cfg, snapshot=m.snapshot())
+        elif op == "T":
+            m.dtc_setting_on = bool(args[0])
         out.append(_state(m))
     return out
 

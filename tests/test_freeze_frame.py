@@ -197,3 +197,21 @@ def test_the_ecu_moves_a_stored_memory_that_does_not_fit_aside(tmp_path, capsys)
     assert load_snapshot(tmp_path / "dtc.json.rejected").snapshot == short
     err = capsys.readouterr().err
     assert "does not fit this ECU" in err and "dtc.json.rejected" in err
+
+
+def test_with_dtc_setting_off_a_stuck_sensor_stores_nothing_until_it_is_on_again() -> None:
+    """ControlDTCSetting off freezes the memory: no status change, no freeze frame; on again,
+    the still stuck sensor fails after its debounce, and only then is a frame captured."""
+    core = EcuCore(CAL)
+    drive = Drive(core)
+    core.dtc.dtc_setting_on = False
+    drive.run(400, fl_body_stuck=True)
+    assert core.dtc.status_u8 == [0x50] * 44  # as cleared: nothing was even tested
+    assert core.freeze.record(STUCK_FL_BODY, FIRST) is None
+    core.dtc.dtc_setting_on = True
+    start = len(drive.history)
+    drive.run(300, fl_body_stuck=True)
+    edges = drive.rising_edges(STUCK_FL_BODY)
+    assert len(edges) == 1 and edges[0] >= start + 99  # the debounce counted from zero
+    record = core.freeze.record(STUCK_FL_BODY, FIRST)
+    assert record is not None and record.tick_u32 == edges[0]

@@ -19,6 +19,7 @@ class FakeMemory:
         self.cleared = 0
         self.last_clear: int | None = -1
         self.resets: list[int] = []
+        self.dtc_setting: list[bool] = []
         self.ready = True
 
     def dtc_codes(self) -> tuple[int, ...]:
@@ -66,6 +67,9 @@ class FakeMemory:
 
     def request_reset(self, reset_type: int) -> None:
         self.resets.append(reset_type)
+
+    def set_dtc_setting(self, on: bool) -> None:
+        self.dtc_setting.append(on)
 
 
 class Clock:
@@ -189,6 +193,27 @@ def test_ecu_reset(server: UdsServer, memory: FakeMemory) -> None:
     assert ask(server, "11") == "7F 11 13"
     assert ask(server, "11 01 00") == "7F 11 13"
     assert memory.resets == [1, 3]
+
+
+def test_control_dtc_setting_only_in_the_extended_session(server: UdsServer,
+                                                          memory: FakeMemory,
+                                                          clock: Clock) -> None:
+    assert ask(server, "85 02") == "7F 85 7F"  # default session: not in this session
+    assert ask(server, "85 02 00") == "7F 85 7F"  # ... checked before the length
+    assert ask(server, "85 02", functional=True) is None
+    assert ask(server, "10 03") == "50 03 00 32 01 F4"
+    assert ask(server, "85 02") == "C5 02"  # off
+    assert ask(server, "85 81 FF FF FF") is None  # on, for all groups, no response
+    assert ask(server, "85 02 FF FF FF") == "C5 02"
+    assert ask(server, "85 02 5A 00 92") == "7F 85 31"  # one DTC: not supported
+    assert ask(server, "85 03") == "7F 85 12"
+    assert ask(server, "85 02 00") == "7F 85 13"
+    assert memory.dtc_setting == [False, True, False]
+    clock.t += S3_SERVER_S + 0.1  # the session runs out: DTC setting on again
+    assert ask(server, "3E 00") == "7E 00" and server.session == 1
+    assert memory.dtc_setting == [False, True, False, True]
+    assert ask(server, "10 03") == "50 03 00 32 01 F4" and ask(server, "10 01") is not None
+    assert memory.dtc_setting[-1] is True  # 10 01 too
 
 
 def test_negative_responses_and_their_order(server: UdsServer) -> None:

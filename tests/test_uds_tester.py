@@ -13,6 +13,7 @@ from pathlib import Path
 
 import can
 import pytest
+import udsoncan.exceptions
 
 from dbc import codec
 from ecu.calibration_io import load_calibration
@@ -170,6 +171,27 @@ def test_read_confirmed_dtc_counters_status_then_clear(ecu_and_tester_bus, liste
     assert ecu.saved, "the cleared memory was not persisted"
     restored = EcuCore(load_calibration(), ecu.saved[-1]).dtc
     assert restored.status_of(DtcKind.DAMPER, 0) == CLEARED
+
+
+def test_control_dtc_setting_freezes_the_memory_until_the_session_ends(
+        ecu_and_tester_bus) -> None:
+    ecu, bus = ecu_and_tester_bus
+    dtc = ecu.core.dtc
+    fr = dtc_index(DtcKind.DAMPER, 1)
+    with connect(bus) as t:
+        with pytest.raises(udsoncan.exceptions.NegativeResponseException) as refused:
+            t.dtc_setting(False)  # default session
+        assert refused.value.response.code == 0x7F
+        t.session(extended=True)
+        t.dtc_setting(False)
+        assert dtc.dtc_setting_on is False
+        before = dtc.status_bytes()
+        dtc.report(fr, Report.FAILED)  # as a monitor would, while the setting is off
+        assert dtc.status_bytes() == before
+        t.session(extended=False)  # back to default: DTC setting on again
+        assert dtc.dtc_setting_on is True
+        dtc.report(fr, Report.FAILED)
+        assert dtc.status_bytes()[fr] & 0x01
 
 
 def test_functional_tester_present_and_a_broken_transfer(ecu_and_tester_bus) -> None:

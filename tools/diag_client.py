@@ -188,6 +188,15 @@ class Tester:
         assert response is not None
         return int(response.service_data.dtc_count or 0)
 
+    def session(self, extended: bool) -> None:
+        """DiagnosticSessionControl: the extended (0x03) or the default (0x01) session; the
+        ECU falls back to default after 5 s without a request."""
+        self.client.change_session(0x03 if extended else 0x01)
+
+    def dtc_setting(self, on: bool) -> None:
+        """ControlDTCSetting on (0x01) / off (0x02); needs the extended session."""
+        self.client.control_dtc_setting(0x01 if on else 0x02)
+
     def reset(self, soft: bool = False) -> None:
         """ECUReset: hard (0x01) or soft (0x03); the ECU restarts after its response."""
         self.client.ecu_reset(0x03 if soft else 0x01)

@@ -268,6 +268,7 @@ class DtcManager:
         "ignition_on",
         "tf_rose",
         "n_tf_rose_u8",
+        "dtc_setting_on",
     )
 
     def __init__(self, config: DtcConfig | None = None, snapshot: Sequence[int] | None = None):
@@ -281,6 +282,9 @@ class DtcManager:
         # testFailed rose since the last `take_tf_rises` (the freeze-frame trigger)
         self.tf_rose = [False] * N_DTC
         self.n_tf_rose_u8 = 0
+        # ControlDTCSetting (UDS 0x85): off freezes every DTC against monitor reports until
+        # it is switched on again (a restart switches it on: it is not persisted)
+        self.dtc_setting_on = True
         if snapshot is not None:
             self._restore(snapshot)
             if self.ignition_on:
@@ -384,7 +388,7 @@ class DtcManager:
 
     def report(self, index: int, result: int) -> None:
         """Apply one monitor result to DTC ``index`` (no enable-condition check)."""
-        if result == Report.NOT_COMPLETE or not self.ignition_on:
+        if result == Report.NOT_COMPLETE or not self.ignition_on or not self.dtc_setting_on:
             return  # freeze: the counter and status stay as they are
         deb = self.config.kinds[DTC_TABLE[index].kind].debounce
         cnt = self.debounce_s16[index]
