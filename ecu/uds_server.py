@@ -25,7 +25,7 @@ Services (docs/dtc.md, "Reading and clearing the DTCs over UDS"):
   the same DIDs as they read when the DTC failed.
 
 Anything else gets the negative response ISO 14229-1 prescribes (0x7F, SID, NRC), checked
-in its order: service, length, sub-function, data. A functionally addressed request gets
+in its order: service, session, length, sub-function, data. A functionally addressed request gets
 no 0x11 / 0x12 / 0x31 negative response (ISO 14229-1 7.5).
 """
 
@@ -36,7 +36,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 __all__ = [
-    "DID_DAMPER_STATUS", "DID_LOAD", "DID_SENSOR_COUNTS", "DID_CYCLE_TIME",
+    "DID_CYCLE_TIME", "DID_DAMPER_STATUS", "DID_LOAD", "DID_SENSOR_COUNTS",
     "DID_SOFTWARE_VERSION", "DiagnosticTarget", "NRC", "S3_SERVER_S", "SNAPSHOT_RECORDS",
     "STATUS_AVAILABILITY_MASK", "UdsServer",
 ]

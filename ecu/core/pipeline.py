@@ -223,7 +223,7 @@ class EcuCore:
 
 
 def split_snapshot(snapshot: tuple[int, ...] | None
-                    ) -> tuple[tuple[int, ...] | None, tuple[int, ...] | None]:
+                   ) -> tuple[tuple[int, ...] | None, tuple[int, ...] | None]:
     """(DTC memory words, freeze-frame words) of a stored snapshot; a snapshot of the DTC
     memory alone (written before the freeze frames existed) restores with none."""
     if snapshot is None:
