@@ -17,11 +17,8 @@ from os import PathLike
 
 import can
 
-from ecu.uds_transport import FUNCTIONAL_ID, REQUEST_ID, RESPONSE_ID
-from tools.replay.engine import OUTPUT_IDS
+from tools.replay.engine import DIAGNOSTIC_IDS, OUTPUT_IDS
 from tools.replay.logread import ReadStats, read_log
-
-DIAGNOSTIC_IDS = frozenset((REQUEST_ID, RESPONSE_ID, FUNCTIONAL_ID))
 
 
 @dataclass
