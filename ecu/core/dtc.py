@@ -239,6 +239,7 @@ DTC_TABLE: tuple[DtcEntry, ...] = tuple(
     for c in range(N_CORNERS)
 )
 N_DTC = len(DTC_TABLE)
+SNAPSHOT_WORDS = _HEADER_WORDS + _WORDS_PER_DTC * N_DTC  # len(DtcManager.snapshot())
 DTC_CODES: tuple[int, ...] = tuple(e.code for e in DTC_TABLE)
 
 
@@ -491,10 +492,9 @@ class DtcManager:
         return tuple(out)
 
     def _restore(self, snap: Sequence[int]) -> None:
-        if len(snap) != _HEADER_WORDS + _WORDS_PER_DTC * N_DTC:
+        if len(snap) != SNAPSHOT_WORDS:
             raise ValueError(
-                f"DTC snapshot has {len(snap)} words, expected "
-                f"{_HEADER_WORDS + _WORDS_PER_DTC * N_DTC}"
+                f"DTC snapshot has {len(snap)} words, expected {SNAPSHOT_WORDS}"
             )
         if snap[0] != SNAPSHOT_VERSION or snap[1] != N_DTC:
             raise ValueError(f"DTC snapshot version/size {snap[0]}/{snap[1]} not supported")

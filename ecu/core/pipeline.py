@@ -23,6 +23,7 @@ from ecu.core.dtc import (
     N_CORNERS,
     N_DTC,
     SENSOR_KINDS,
+    SNAPSHOT_WORDS,
     TF,
     DtcManager,
     Report,
@@ -47,7 +48,7 @@ ALL_FITTED = (True, True, True, True)
 _AT_REST_Q4_11 = 2048  # +1 g: what the estimator sees of a corner that is not fitted
 _NO_SENSOR_TEST = (_NC,) * len(SENSOR_KINDS)
 #: words of the DTC memory's snapshot (`DtcManager.snapshot`); the freeze frames follow
-DTC_SNAPSHOT_WORDS = len(DtcManager().snapshot())
+DTC_SNAPSHOT_WORDS = SNAPSHOT_WORDS
 
 
 class CoreInput(NamedTuple):
