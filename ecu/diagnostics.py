@@ -8,7 +8,7 @@ from typing import Any
 
 from ecu.core.dtc import DTC_CODES, DTC_TABLE
 from ecu.core.freeze_frame import SnapshotRecord
-from ecu.node import SPEED_STALE_TICKS, EcuNode
+from ecu.node import EcuNode
 from ecu.uds_server import DID_CYCLE_TIME, DID_DAMPER_STATUS, DID_LOAD, DID_SENSOR_COUNTS
 
 __all__ = ["NodeDiagnostics", "cycle_time_bytes", "damper_status_bytes",
@@ -142,10 +142,9 @@ class NodeDiagnostics:
     def cycle_time(self) -> bytes:
         """Cycles since the clear and ticks into this cycle (the freeze frames' clock), and
         the VEHICLE_SPEED the node holds (unknown when stale, as the core is given it)."""
-        node, ff = self.node, self.core.freeze
-        fresh = node.speed_tick is not None and node.aligner.newest is not None and \
-            node.aligner.newest - node.speed_tick <= SPEED_STALE_TICKS
-        return cycle_time_bytes(ff.cycle_u16, ff.tick_u32, node.speed_q9_7 if fresh else -1)
+        ff = self.core.freeze
+        return cycle_time_bytes(ff.cycle_u16, ff.tick_u32,
+                                self.node.speed_at(self.node.aligner.newest))
 
     def sensor_counts(self, corner: int) -> bytes | None:
         """The corner's latest valid body and wheel counts and the ride value the estimator

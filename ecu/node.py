@@ -240,9 +240,7 @@ class EcuNode:
 
     # ---- core ----------------------------------------------------------------------------
     def _step(self, t: AlignedTick) -> None:
-        speed = self.speed_q9_7
-        if self.speed_tick is None or t.tick - self.speed_tick > SPEED_STALE_TICKS:
-            speed = -1
+        speed = self.speed_at(t.tick)
         ride, fresh = self.ride_s12, _NONE_OK
         if self.ride_tick is None or t.tick - self.ride_tick > RIDE_STALE_TICKS:
             ride = _NO_SAMPLES
@@ -266,6 +264,13 @@ class EcuNode:
         self.last_dtc_status = dtc_status
         if first or changed:
             self._persist()
+
+    def speed_at(self, tick: int | None) -> int:
+        """The VEHICLE_SPEED raw the core is given at ``tick``: the latest, or -1 when none
+        arrived within SPEED_STALE_TICKS before it."""
+        if self.speed_tick is None or tick is None or tick - self.speed_tick > SPEED_STALE_TICKS:
+            return -1
+        return self.speed_q9_7
 
     # ---- output --------------------------------------------------------------------------
     def _send_damper_status(self) -> None:
