@@ -8,8 +8,7 @@ import json
 import subprocess
 from pathlib import Path
 
-from dbc import bus as canbus
-from tests.test_bus import clean_can_env, free_port  # noqa: F401
+from tests.test_bus import clean_can_env, use_loopback_bus  # noqa: F401
 from tools.cmd_bench import SHOCKBENCH_CMD
 from tools.dashboard.dtc import dtc_text
 
@@ -21,9 +20,7 @@ WARNING_INDICATOR = 0x80
 def test_bench_confirms_worn_front_left(clean_can_env, monkeypatch, tmp_path) -> None:  # noqa: F811
     from ecu.core.dtc import DtcKind, dtc_code
 
-    port = free_port()
-    monkeypatch.setenv("CAN_INTERFACE", "remote")
-    monkeypatch.setenv("CAN_CHANNEL", canbus.default_url(port))
+    use_loopback_bus(monkeypatch)
     run_dir = tmp_path / "run"
     proc = subprocess.run(
         [*SHOCKBENCH_CMD, "bench", "--plain", "--json", "--road", "C", "--speed-kph", "80",

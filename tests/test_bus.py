@@ -27,6 +27,15 @@ REPO = Path(__file__).resolve().parents[1]
 free_port = canbus.free_port  # other test modules import it from here
 
 
+def use_loopback_bus(monkeypatch: pytest.MonkeyPatch) -> int:
+    """A free loopback port, selected for this test and its child processes through
+    python-can's environment (CAN_INTERFACE remote, CAN_CHANNEL its URL)."""
+    port = free_port()
+    monkeypatch.setenv("CAN_INTERFACE", "remote")
+    monkeypatch.setenv("CAN_CHANNEL", canbus.default_url(port))
+    return port
+
+
 def synthetic_result(n: int, seed: int = 1) -> SimpleNamespace:
     """SimResult-shaped test data: seeded int16 counts at 200 Hz."""
     rng = np.random.default_rng(seed)
@@ -58,9 +67,7 @@ def clean_can_env(monkeypatch, tmp_path):
 @pytest.fixture
 def loopback(monkeypatch, clean_can_env):
     """A remote bus server on a free loopback port, selected via python-can's env vars."""
-    port = free_port()
-    monkeypatch.setenv("CAN_INTERFACE", "remote")
-    monkeypatch.setenv("CAN_CHANNEL", canbus.default_url(port))
+    port = use_loopback_bus(monkeypatch)
     server = canbus.start_server_thread(port)
     try:
         yield port
@@ -160,9 +167,7 @@ def test_loopback_remote_bus_carries_frames_in_order(loopback) -> None:
 
 
 def test_on_demand_server_in_process_and_bus_gone_error(clean_can_env, monkeypatch) -> None:
-    port = free_port()
-    monkeypatch.setenv("CAN_INTERFACE", "remote")
-    monkeypatch.setenv("CAN_CHANNEL", canbus.default_url(port))
+    port = use_loopback_bus(monkeypatch)
     assert not canbus.is_listening(port)
     a = canbus.open_bus(parse([]))  # finds no server: hosts one in a daemon thread
     server = canbus._hosted.pop(port)

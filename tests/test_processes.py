@@ -12,7 +12,7 @@ from pathlib import Path
 import can
 
 from dbc import bus as canbus
-from tests.test_bus import clean_can_env, e2e_streams, free_port  # noqa: F401
+from tests.test_bus import clean_can_env, e2e_streams, use_loopback_bus  # noqa: F401
 from tools.cmd_bench import SHOCKBENCH_CMD
 
 REPO = Path(__file__).resolve().parents[1]
@@ -56,17 +56,20 @@ def wait_for(log: Path, marker: str, proc: subprocess.Popen[bytes], timeout_s: f
         time.sleep(0.05)
 
 
+def start_bus(port: int, procs: dict[str, subprocess.Popen[bytes]], log: Path) -> None:
+    """`shockbench bus --port port` as procs["bus"], once it serves (its output in log)."""
+    procs["bus"] = spawn(["bus", "--port", str(port)], log)
+    wait_for(log, "serving", procs["bus"], 20)
+
+
 def test_bus_plant_ecu_dash_processes(clean_can_env, monkeypatch, tmp_path) -> None:  # noqa: F811
-    port = free_port()
-    monkeypatch.setenv("CAN_INTERFACE", "remote")
-    monkeypatch.setenv("CAN_CHANNEL", canbus.default_url(port))
+    port = use_loopback_bus(monkeypatch)
     procs: dict[str, subprocess.Popen[bytes]] = {}
     received: list[can.Message] = []
     bus = None
     stop = threading.Event()
     try:
-        procs["bus"] = spawn(["bus", "--port", str(port)], tmp_path / "bus.log")
-        wait_for(tmp_path / "bus.log", "serving", procs["bus"], 20)
+        start_bus(port, procs, tmp_path / "bus.log")
         bus = canbus.open_bus(None, autostart=False)
 
         def listen() -> None:
@@ -115,9 +118,7 @@ def test_bus_plant_ecu_dash_processes(clean_can_env, monkeypatch, tmp_path) -> N
 def test_bench_json(clean_can_env, monkeypatch, tmp_path) -> None:  # noqa: F811
     import json
 
-    port = free_port()
-    monkeypatch.setenv("CAN_INTERFACE", "remote")
-    monkeypatch.setenv("CAN_CHANNEL", canbus.default_url(port))
+    port = use_loopback_bus(monkeypatch)
     proc = subprocess.run(
         [*SHOCKBENCH_CMD, "bench", "--no-dash", "--json", "--duration-s", "6", "--speedup", "4",
          "--run-dir", str(tmp_path / "run")],
@@ -139,9 +140,7 @@ def _bench(tmp_path: Path, *extra: str) -> subprocess.Popen[str]:
 
 def test_bench_stops_everything_when_a_child_fails(clean_can_env, monkeypatch,  # noqa: F811
                                                    tmp_path) -> None:
-    port = free_port()
-    monkeypatch.setenv("CAN_INTERFACE", "remote")
-    monkeypatch.setenv("CAN_CHANNEL", canbus.default_url(port))
+    port = use_loopback_bus(monkeypatch)
     bad = tmp_path / "bad.json"
     bad.write_text("{not json")
     proc = _bench(tmp_path, "--calibration", str(bad), "--duration-s", "5")
@@ -159,9 +158,7 @@ def test_bench_stops_everything_when_a_child_fails(clean_can_env, monkeypatch,  
 def test_bench_sigint_stops_children(clean_can_env, monkeypatch, tmp_path) -> None:  # noqa: F811
     import signal
 
-    port = free_port()
-    monkeypatch.setenv("CAN_INTERFACE", "remote")
-    monkeypatch.setenv("CAN_CHANNEL", canbus.default_url(port))
+    port = use_loopback_bus(monkeypatch)
     proc = _bench(tmp_path, "--duration-s", "600", "--speedup", "1")
     try:
         deadline = time.monotonic() + 30
@@ -196,9 +193,7 @@ def test_bench_relative_paths_mean_the_callers_directory(clean_can_env, monkeypa
                                                          tmp_path) -> None:
     """The children run in the repo root; relative --calibration / --run-dir still name files
     in the directory the bench was started from."""
-    port = free_port()
-    monkeypatch.setenv("CAN_INTERFACE", "remote")
-    monkeypatch.setenv("CAN_CHANNEL", canbus.default_url(port))
+    port = use_loopback_bus(monkeypatch)
     (tmp_path / "bad.json").write_text("{not json")
     proc = subprocess.run(
         [*SHOCKBENCH_CMD, "bench", "--no-dash", "--json", "--run-dir", "run",

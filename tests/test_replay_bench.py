@@ -11,9 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from dbc import bus as canbus
-from tests.test_bus import clean_can_env, free_port  # noqa: F401
-from tests.test_processes import spawn, terminate_all, wait_for
+from tests.test_bus import clean_can_env, use_loopback_bus  # noqa: F401
+from tests.test_processes import spawn, start_bus, terminate_all, wait_for
 from tools import cli
 from tools.replay import replay_file
 from tools.replay.engine import DTC_ID, STATUS_IDS
@@ -28,14 +27,11 @@ def stop(proc: subprocess.Popen[bytes], log: Path) -> None:
 def test_replay_of_a_recorded_live_run_is_bit_identical(
         clean_can_env, monkeypatch, tmp_path: Path,  # noqa: F811
         capsys: pytest.CaptureFixture[str]) -> None:
-    port = free_port()
-    monkeypatch.setenv("CAN_INTERFACE", "remote")
-    monkeypatch.setenv("CAN_CHANNEL", canbus.default_url(port))
+    port = use_loopback_bus(monkeypatch)
     log = tmp_path / "run.log"
     procs: dict[str, subprocess.Popen[bytes]] = {}
     try:
-        procs["bus"] = spawn(["bus", "--port", str(port)], tmp_path / "bus.txt")
-        wait_for(tmp_path / "bus.txt", "serving", procs["bus"], 20)
+        start_bus(port, procs, tmp_path / "bus.txt")
         procs["record"] = spawn(["record", "-o", str(log)], tmp_path / "record.txt")
         wait_for(tmp_path / "record.txt", "recording", procs["record"], 20)
         procs["ecu"] = spawn(["ecu", "--no-persist"], tmp_path / "ecu.txt")

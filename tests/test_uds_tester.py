@@ -32,8 +32,15 @@ from ecu.dtc_store import load_snapshot, save_snapshot
 from ecu.node import EcuNode
 from ecu.uds_server import UdsServer
 from ecu.uds_transport import FUNCTIONAL_ID, REQUEST_ID, RESPONSE_ID, UdsEndpoint
-from tests.test_bus import clean_can_env, free_port  # noqa: F401
-from tests.test_processes import REPO, spawn, stop_and_wait, terminate_all, wait_for
+from tests.test_bus import clean_can_env, use_loopback_bus  # noqa: F401
+from tests.test_processes import (
+    REPO,
+    spawn,
+    start_bus,
+    stop_and_wait,
+    terminate_all,
+    wait_for,
+)
 from tools.cmd_bench import SHOCKBENCH_CMD
 from tools.diag_client import connect
 
@@ -224,19 +231,15 @@ def test_diag_processes_read_and_clear_the_ecus_persisted_dtc(
         clean_can_env, monkeypatch, tmp_path: Path) -> None:  # noqa: F811
     """`shockbench ecu` restores a memory with the FL service damper confirmed;
     `shockbench diag` in other processes reads it, clears it; the clear survives a restart."""
-    from dbc import bus as canbus
 
     store = tmp_path / "dtc.json"
     seeded = DtcManager()
     confirm_fl_damper(seeded)
     save_snapshot(store, seeded.snapshot())
-    port = free_port()
-    monkeypatch.setenv("CAN_INTERFACE", "remote")
-    monkeypatch.setenv("CAN_CHANNEL", canbus.default_url(port))
+    port = use_loopback_bus(monkeypatch)
     procs: dict[str, subprocess.Popen[bytes]] = {}
     try:
-        procs["bus"] = spawn(["bus", "--port", str(port)], tmp_path / "bus.log")
-        wait_for(tmp_path / "bus.log", "serving", procs["bus"], 20)
+        start_bus(port, procs, tmp_path / "bus.log")
         procs["ecu"] = spawn(["ecu", "--dtc-store", str(store)], tmp_path / "ecu.log")
         wait_for(tmp_path / "ecu.log", "running on", procs["ecu"], 20)
         r = _diag("dtcs", "--json", "--counters", "--freeze-frames")
