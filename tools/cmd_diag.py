@@ -124,12 +124,10 @@ def _dtcs(t: Any, args: argparse.Namespace) -> dict[str, Any]:
 
 
 def _clear(t: Any, args: argparse.Namespace) -> dict[str, Any]:
+    from ecu.uds_server import CLEAR_ALL_GROUPS
     from tools.dashboard.dtc import dtc_text
 
-    if args.dtc is None:
-        t.clear()
-    else:
-        t.clear(args.dtc)
+    t.clear(CLEAR_ALL_GROUPS if args.dtc is None else args.dtc)
     return {"cleared": "all" if args.dtc is None else dtc_text(args.dtc),
             "remaining": t.count(DEFAULT_MASK)}
 

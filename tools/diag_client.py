@@ -17,6 +17,7 @@ from udsoncan.connections import PythonIsoTpConnection
 
 from ecu.core.dtc import DTC_TABLE
 from ecu.uds_server import (
+    CLEAR_ALL_GROUPS,
     DID_CYCLE_TIME,
     DID_DAMPER_STATUS,
     DID_LOAD,
@@ -201,8 +202,8 @@ class Tester:
         """ECUReset: hard (0x01) or soft (0x03); the ECU restarts after its response."""
         self.client.ecu_reset(0x03 if soft else 0x01)
 
-    def clear(self, code: int = 0xFFFFFF) -> None:
-        """ClearDiagnosticInformation: every DTC (0xFFFFFF) or the one DTC ``code``."""
+    def clear(self, code: int = CLEAR_ALL_GROUPS) -> None:
+        """ClearDiagnosticInformation: every DTC (CLEAR_ALL_GROUPS) or the one DTC ``code``."""
         self.client.clear_dtc(code)
 
     def corner_status(self, corner: int) -> CornerStatus:
