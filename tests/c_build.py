@@ -13,13 +13,15 @@ CC = shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
 needs_cc = pytest.mark.skipif(CC is None, reason="no C compiler on this machine")
 
 
-def build_driver(source: str, tmp_path: Path, name: str) -> Path:
-    """Compile `source` (including c/*.h) strictly and under UBSan; skip without UBSan."""
+def build_driver(source: str, tmp_path: Path, name: str, include: Path | None = None) -> Path:
+    """Compile `source` (including c/*.h, and headers of `include`, such as a generated
+    calibration header) strictly and under UBSan; skip without UBSan."""
     assert CC is not None
     (tmp_path / f"{name}.c").write_text(source)
+    extra = ["-I", str(include)] if include is not None else []
     build = subprocess.run(
         [CC, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wno-unused-result",
-         "-fsanitize=undefined", "-fno-sanitize-recover=all", "-I", str(REPO / "c"),
+         "-fsanitize=undefined", "-fno-sanitize-recover=all", "-I", str(REPO / "c"), *extra,
          "-o", str(tmp_path / name), str(tmp_path / f"{name}.c")],
         capture_output=True, text=True)
     if build.returncode != 0 and "sanitize" in build.stderr:

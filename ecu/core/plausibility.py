@@ -75,18 +75,19 @@ class ChannelMonitor:
     State: last raw (s16), unchanged-run length (u16, saturating), level sum and count, and
     the clipped samples of the current level window (u16, saturating).
 
-    Scaling and overflow: the level sum of ``2**n`` int16 samples needs ``16 + n`` bits
-    (at most 32 for n <= 16), held in a 64-bit accumulator; the mean is a rounding shift.
+    Scaling and overflow: the level sum of ``2**n`` int16 samples needs ``16 + n`` bits, so
+    for n <= 16 it fits an int32 word (2**16 x -32768 is exactly INT32_MIN); the mean is a
+    rounding shift.
     """
 
-    __slots__ = ("params", "last_raw_s16", "run_u16", "level_sum_s64", "level_count_u32",
+    __slots__ = ("params", "last_raw_s16", "run_u16", "level_sum_s32", "level_count_u32",
                  "level_clipped_u16")
 
     def __init__(self, params: PlausibilityParams) -> None:
         self.params = params
         self.last_raw_s16 = 0
         self.run_u16 = 0
-        self.level_sum_s64 = 0
+        self.level_sum_s32 = 0
         self.level_count_u32 = 0
         self.level_clipped_u16 = 0
 
@@ -115,16 +116,16 @@ class ChannelMonitor:
         """Add one sample; at each full window, compare the mean with +1 g (windows with too
         many clipped samples: NOT_COMPLETE)."""
         p = self.params
-        self.level_sum_s64 += raw_s16
+        self.level_sum_s32 += raw_s16
         self.level_count_u32 += 1
         if self.clipped(raw_s16) and self.level_clipped_u16 < U16_MAX:
             self.level_clipped_u16 += 1
         n = p.level_window_log2
         if self.level_count_u32 < (1 << n):
             return _NC
-        mean_q4_11 = rshift_round(self.level_sum_s64, n)
+        mean_q4_11 = rshift_round(self.level_sum_s32, n)
         too_clipped = self.level_clipped_u16 > (1 << (n - p.level_max_clipped_log2))
-        self.level_sum_s64 = 0
+        self.level_sum_s32 = 0
         self.level_count_u32 = 0
         self.level_clipped_u16 = 0
         if too_clipped:
