@@ -96,13 +96,13 @@ STATE_WORDS: dict[str, int] = {
     "bp_f": 4, "bush_s32": 4, "bp_y": 4, "rr_s32": 4, "ry_s32": 4, "rs_u8": 1,
     "ys_u8": 1, "n_acc": 2, "holdoff": 2,
     "valid_ticks": 4,
-    "rough_hold": 2, "stop_ticks": 2, "stop_frac_q15": 2, "health_q15": 2, "h_ema_q15": 2,
-    "hw_ema_q15": 2, "spread_q15": 2, "n_est": 2, "ms_est_kg": 2, "ms_gate_kg": 2,
+    "rough_hold": 2, "stop_ticks": 2, "stop_frac_q15": 2, "health_uq15": 2, "h_ema_uq15": 2,
+    "hw_ema_uq15": 2, "spread_uq15": 2, "n_est": 2, "ms_est_kg": 2, "ms_gate_kg": 2,
     "rh_acc_s32": 4, "rh_n_u16": 2, "rh_held_s16": 2, "bp_h": 4, "ride_trusted": 1,
     "conf_halfpct": 1, "vrel_rms_q8v": 4, "verdict": 1, "state": 1, "ticks": 4, "vshift": 1,
 }
 UNSIGNED = {"ride_trusted", "rs_u8", "ys_u8",
-            "health_q15", "h_ema_q15", "hw_ema_q15", "rh_n_u16", "conf_halfpct", "verdict",
+            "health_uq15", "h_ema_uq15", "hw_ema_uq15", "rh_n_u16", "conf_halfpct", "verdict",
             "state", "ticks", "vshift", "n_acc",
             "holdoff", "valid_ticks", "rough_hold", "stop_ticks", "n_est", "ms_est_kg",
             "ms_gate_kg", "vrel_rms_q8v"}

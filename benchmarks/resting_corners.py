@@ -68,7 +68,7 @@ def hw_per_second(ecu_in: Any, calibration: Path | None) -> list[list[tuple[floa
     for k in range(n):
         est.step(body[k], wheel[k], ok, tuple(ride_s12[k]), tuple(fresh[k]))
         if (k + 1) % 200 == 0:  # 200 Hz ticks
-            out.append([(est.hw_ema_q15[c] / 32768, est._rh_on_stop(c), est.state[c] == WORN)
+            out.append([(est.hw_ema_uq15[c] / 32768, est._rh_on_stop(c), est.state[c] == WORN)
                         for c in range(4)])
     return out
 

@@ -85,10 +85,10 @@ typedef struct {
     uint16_t rough_hold[SB_EST_CORNERS];
     uint16_t stop_ticks[SB_EST_CORNERS];
     int16_t stop_frac_q15[SB_EST_CORNERS];
-    uint16_t health_q15[SB_EST_CORNERS];
-    uint16_t h_ema_q15[SB_EST_CORNERS];
-    uint16_t hw_ema_q15[SB_EST_CORNERS];
-    int16_t spread_q15[SB_EST_CORNERS];
+    uint16_t health_uq15[SB_EST_CORNERS];
+    uint16_t h_ema_uq15[SB_EST_CORNERS];
+    uint16_t hw_ema_uq15[SB_EST_CORNERS];
+    uint16_t spread_uq15[SB_EST_CORNERS];
     uint16_t n_est[SB_EST_CORNERS];
     uint16_t ms_est_kg[SB_EST_CORNERS];
     uint16_t ms_gate_kg[SB_EST_CORNERS];
@@ -359,7 +359,7 @@ static inline int sb_est_init(sb_est_t *e, const shockbench_calibration_t *cal,
     for (i = 0; i < (int)sizeof *e; i++) raw[i] = 0;
     for (c = 0; c < SB_EST_CORNERS; c++) {
         e->fitted[c] = fitted ? (fitted[c] != 0) : 1;
-        e->spread_q15[c] = INT16_MAX;
+        e->spread_uq15[c] = INT16_MAX; /* Q15_MAX, as the Python starts it */
         e->ride_trusted[c] = 1;
         e->verdict[c] = SB_LEARNING;
         e->state[c] = SB_INIT;
@@ -522,28 +522,28 @@ static inline void sb_est_solve(sb_est_t *e, const shockbench_calibration_t *cal
         }
         hq = sb_est_raise_to_load(hq, floor_kg, ms_kg);
         hq = sb_est_lower_to_load(hq, m_static, ms_kg);
-        e->health_q15[c] = (uint16_t)hq;
+        e->health_uq15[c] = (uint16_t)hq;
         if (e->n_est[c] == 0) {
             e->ms_gate_kg[c] = (uint16_t)ms_kg;
-            e->h_ema_q15[c] = (uint16_t)hq;
-            e->hw_ema_q15[c] = (uint16_t)hw;
+            e->h_ema_uq15[c] = (uint16_t)hq;
+            e->hw_ema_uq15[c] = (uint16_t)hw;
         } else {
             int ke = cal->h_ema_shift;
             int64_t dev;
             e->ms_gate_kg[c] = (uint16_t)(e->ms_gate_kg[c]
                                           + sb_asr64(ms_kg - e->ms_gate_kg[c], 3));
-            e->hw_ema_q15[c] = (uint16_t)(e->hw_ema_q15[c] + sb_asr64(hw - e->hw_ema_q15[c], ke));
-            e->h_ema_q15[c] = (uint16_t)(e->h_ema_q15[c] + sb_asr64(hq - e->h_ema_q15[c], ke));
-            dev = hq - e->h_ema_q15[c];
+            e->hw_ema_uq15[c] = (uint16_t)(e->hw_ema_uq15[c] + sb_asr64(hw - e->hw_ema_uq15[c], ke));
+            e->h_ema_uq15[c] = (uint16_t)(e->h_ema_uq15[c] + sb_asr64(hq - e->h_ema_uq15[c], ke));
+            dev = hq - e->h_ema_uq15[c];
             dev = dev < 0 ? -dev : dev;
-            e->spread_q15[c] = (int16_t)(e->spread_q15[c] + sb_asr64(dev - e->spread_q15[c], 3));
+            e->spread_uq15[c] = (uint16_t)(e->spread_uq15[c] + sb_asr64(dev - e->spread_uq15[c], 3));
         }
         if (e->n_est[c] < 0x7FFF) e->n_est[c]++;
         {
             int64_t vt = e->valid_ticks[ax], data_q15, sp, sp_q15;
             vt = vt < cal->conf_ticks_full ? vt : cal->conf_ticks_full;
             data_q15 = (vt * e->conf_data_q30) >> 15;
-            sp = ((int64_t)e->spread_q15[c] * e->conf_spread_q30) >> 15;
+            sp = ((int64_t)e->spread_uq15[c] * e->conf_spread_q30) >> 15;
             sp_q15 = sp < 32768 ? 32768 - sp : 0;
             e->conf_halfpct[c] = (uint8_t)((data_q15 * sp_q15 * 200) >> 30);
         }
@@ -579,7 +579,7 @@ static inline void sb_est_update_states(sb_est_t *e, const shockbench_calibratio
             s = (!e->rough_hold[c] && sf <= cal->rough_worn_stop_frac_q15 && !load_out
                  && e->vrel_rms_q8v[c] >= (uint32_t)cal->vrel_min_q8v
                  && e->conf_halfpct[c] >= cal->conf_min_halfpct
-                 && e->h_ema_q15[c] < w && e->hw_ema_q15[c] < w) ? SB_WORN : SB_ROAD_TOO_ROUGH;
+                 && e->h_ema_uq15[c] < w && e->hw_ema_uq15[c] < w) ? SB_WORN : SB_ROAD_TOO_ROUGH;
         } else if (load_out) {
             s = SB_NO_VERDICT_LOAD;
         } else if (e->vrel_rms_q8v[c] < (uint32_t)cal->vrel_min_q8v) {
@@ -587,15 +587,15 @@ static inline void sb_est_update_states(sb_est_t *e, const shockbench_calibratio
         } else if (e->conf_halfpct[c] < cal->conf_min_halfpct) {
             s = SB_LEARNING;
         } else {
-            int h = e->h_ema_q15[c];
+            int h = e->h_ema_uq15[c];
             v = e->verdict[c];
-            if (h < cal->worn_q15 && e->hw_ema_q15[c] < cal->worn_q15) {
+            if (h < cal->worn_q15 && e->hw_ema_uq15[c] < cal->worn_q15) {
                 v = SB_WORN;
             } else if (h > cal->ok_q15) {
                 v = SB_OK;
             } else if (v != SB_OK && v != SB_WORN) {
                 v = SB_OK;
-            } else if (v == SB_WORN && e->hw_ema_q15[c] > cal->ok_q15) {
+            } else if (v == SB_WORN && e->hw_ema_uq15[c] > cal->ok_q15) {
                 v = SB_OK;
             }
             e->verdict[c] = (uint8_t)v;
@@ -796,7 +796,7 @@ static inline uint16_t sb_est_vrel_rms_raw(const sb_est_t *e, const shockbench_c
 
 /* HEALTH signal: the smoothed estimate (Q1.15 unsigned, 0 before the first solve). */
 static inline uint16_t sb_est_reported_health_q15(const sb_est_t *e, int c) {
-    return e->h_ema_q15[c];
+    return e->h_ema_uq15[c];
 }
 
 #endif /* SHOCKBENCH_ESTIMATOR_H */

@@ -1177,8 +1177,8 @@ def _kernel(k, phase, t_end, body_in, wheel_in, ok_in, ride_in, fresh_in,
 
 
 # --------------------------------------------------------------------------- driver
-_EST_SYNC4 = ((1, "stop_ticks"), (2, "stop_frac_q15"), (3, "health_q15"), (4, "h_ema_q15"),
-              (5, "hw_ema_q15"), (6, "spread_q15"), (7, "n_est"), (8, "ms_est_kg"),
+_EST_SYNC4 = ((1, "stop_ticks"), (2, "stop_frac_q15"), (3, "health_uq15"), (4, "h_ema_uq15"),
+              (5, "hw_ema_uq15"), (6, "spread_uq15"), (7, "n_est"), (8, "ms_est_kg"),
               (9, "ms_gate_kg"), (10, "conf_halfpct"), (11, "vrel_rms_q8v"),
               (16, "rh_acc_s32"), (17, "rh_n_u16"), (18, "rh_held_s16"),
               (19, "ride_trusted"))

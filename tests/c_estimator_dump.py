@@ -42,10 +42,10 @@ static void dump_est(const sb_est_t *e, const shockbench_calibration_t *cal) {
     for (c = 0; c < 4; c++) put(e->rough_hold[c]);
     for (c = 0; c < 4; c++) put(e->stop_ticks[c]);
     for (c = 0; c < 4; c++) put(e->stop_frac_q15[c]);
-    for (c = 0; c < 4; c++) put(e->health_q15[c]);
-    for (c = 0; c < 4; c++) put(e->h_ema_q15[c]);
-    for (c = 0; c < 4; c++) put(e->hw_ema_q15[c]);
-    for (c = 0; c < 4; c++) put(e->spread_q15[c]);
+    for (c = 0; c < 4; c++) put(e->health_uq15[c]);
+    for (c = 0; c < 4; c++) put(e->h_ema_uq15[c]);
+    for (c = 0; c < 4; c++) put(e->hw_ema_uq15[c]);
+    for (c = 0; c < 4; c++) put(e->spread_uq15[c]);
     for (c = 0; c < 4; c++) put(e->n_est[c]);
     for (c = 0; c < 4; c++) put(e->ms_est_kg[c]);
     for (c = 0; c < 4; c++) put(e->ms_gate_kg[c]);
@@ -77,8 +77,8 @@ def python_dump(e: DamperEstimator) -> list[int]:
                  e.bush_s32, e.rr_s32, e.ry_s32, e.rs_u8):
         out += [x for row in rows for x in row]
     out += e.ys_u8 + e.n_acc + e.holdoff + [e.ticks] + e.valid_ticks + e.rough_hold
-    out += e.stop_ticks + e.stop_frac_q15 + e.health_q15 + e.h_ema_q15 + e.hw_ema_q15
-    out += e.spread_q15 + e.n_est + e.ms_est_kg + e.ms_gate_kg + e.rh_acc_s32 + e.rh_n_u16
+    out += e.stop_ticks + e.stop_frac_q15 + e.health_uq15 + e.h_ema_uq15 + e.hw_ema_uq15
+    out += e.spread_uq15 + e.n_est + e.ms_est_kg + e.ms_gate_kg + e.rh_acc_s32 + e.rh_n_u16
     out += e.rh_held_s16 + e.conf_halfpct + e.vrel_rms_q8v + e.verdict + e.state
     out += [int(e.load_implausible(c)) for c in range(4)]
     out += [e.ride_load_kg(c) for c in range(4)]

@@ -75,7 +75,7 @@ def test_a_corner_resting_on_its_stop_is_judged_at_the_heaviest_load() -> None:
 
 def _final(r: SimResult, cal: Calibration) -> tuple[list[float], list[int]]:
     est = drive(r, cal)[0]
-    return [h / 32768.0 for h in est.h_ema_q15], list(est.state)
+    return [h / 32768.0 for h in est.h_ema_uq15], list(est.state)
 
 
 @pytest.fixture(scope="module")

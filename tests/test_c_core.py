@@ -308,3 +308,27 @@ def test_random_inputs_on_a_car_without_its_rr_corner(driver) -> None:
         if k == 4000:
             script.append("R")
     compare(driver, script, fitted=(True, True, True, False))
+
+
+def test_a_campaign_drive_whose_first_estimates_read_above_one(driver) -> None:
+    """The first 30 s of campaign run full-099: its first healths read 1.7-1.8, so the
+    spread of the estimates exceeds 32767 (an unsigned word). The C core once held it in an
+    int16 and differed here from the Python, found by `shockbench eval --ecu c` on the full
+    suite."""
+    import dataclasses
+
+    from plant.batch import run_batch
+    from tools.evaluation.campaign import ecu_view, select, suite_runs
+    from tools.evaluation.ecurun import ride_inputs
+
+    spec = dataclasses.replace(select(suite_runs("full"), ["full-099"])[0], duration_s=30.0)
+    view = ecu_view(spec, run_batch([spec.scenario()], workers=1)[0])
+    body = np.stack([view.body_raw[c] for c in view.corners], 1)
+    wheel = np.stack([view.wheel_raw[c] for c in view.corners], 1)
+    n = body.shape[0]
+    rides = ride_inputs(view, n)
+    assert rides is not None
+    rows = np.hstack([body, wheel, np.ones((n, 4), np.int64), np.full((n, 1), -1, np.int64),
+                      rides[0], rides[1].astype(np.int64)]).tolist()
+    core = compare(driver, [rows[0], "C", *rows[1:]])
+    assert max(core.estimator.spread_uq15) > 32767 or max(core.estimator.h_ema_uq15) > 32767

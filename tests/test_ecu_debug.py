@@ -34,6 +34,8 @@ def _patterns() -> dict[str, np.ndarray]:
 
 def test_width_rules() -> None:
     assert width_of("health_q15") == (16, True)
+    assert width_of("h_ema_uq15") == (16, False) and width_of("x_uq31") == (32, False)
+    assert width_of("x_uq16") == (32, False) and width_of("x_uq40") == (64, False)
     assert width_of("y1_q31") == (32, True)
     assert width_of("body_q4_11") == (16, True)
     assert width_of("acc_q34_30") == (65, True)
@@ -123,3 +125,31 @@ def test_pathological_inputs_through_ecu_core(name: str) -> None:
             core.start_operation_cycle()
     assert core.checked > 0
     assert all(isinstance(v, int) for v in core.dtc_snapshot())
+
+
+def test_a_campaign_drive_through_the_debug_core() -> None:
+    """30 s of campaign run full-099 (class B, ride heights) through the debug EcuCore: the
+    first estimates read above 1.0 (h_ema_uq15 > 32767, an unsigned Q1.15 word), past the
+    solves, load estimates and verdicts; every stored value fits its declared word."""
+    import dataclasses
+
+    from ecu.calibration_io import load_calibration
+    from ecu.core.pipeline import CoreInput, EcuCore
+    from plant.batch import run_batch
+    from tools.evaluation.campaign import ecu_view, select, suite_runs
+    from tools.evaluation.ecurun import ride_inputs
+
+    spec = dataclasses.replace(select(suite_runs("full"), ["full-099"])[0], duration_s=30.0)
+    view = ecu_view(spec, run_batch([spec.scenario()], workers=1)[0])
+    body = np.stack([view.body_raw[c] for c in view.corners], 1).tolist()
+    wheel = np.stack([view.wheel_raw[c] for c in view.corners], 1).tolist()
+    rides = ride_inputs(view, len(body))
+    assert rides is not None
+    ride, fresh = rides[0].tolist(), rides[1].tolist()
+    core = DebugCore(EcuCore(load_calibration()))
+    peak = 0
+    for k in range(len(body)):
+        core.step(CoreInput(k, tuple(body[k]), tuple(wheel[k]), (True,) * 4, -1,
+                            tuple(ride[k]), tuple(bool(x) for x in fresh[k])))
+        peak = max(peak, *core.estimator.h_ema_uq15)
+    assert peak > 32767 and min(core.estimator.n_est) > 10

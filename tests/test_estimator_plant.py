@@ -54,7 +54,7 @@ def _estimate_all(body: np.ndarray, wheel: np.ndarray, cal: Calibration = CAL) -
         est.step(tuple(b), tuple(w), ok)
         if (n + 1) % FS == 0:
             rows[0].append(list(est.state))
-            rows[1].append([h / 32768 for h in est.h_ema_q15])
+            rows[1].append([h / 32768 for h in est.h_ema_uq15])
             rows[2].append(list(est.ms_est_kg))
             rows[3].append(list(est.stop_frac_q15))
     return _Trace(*(np.array(r) for r in rows))
@@ -192,7 +192,7 @@ def test_a_wrong_load_in_the_stop_gate_cannot_lock_the_axles_out() -> None:
         est.step(tuple(b), tuple(w), ok)
         if (n + 1) % FS == 0:
             states.append(list(est.state))
-            health.append([h / 32768 for h in est.h_ema_q15])
+            health.append([h / 32768 for h in est.h_ema_uq15])
     states_a = np.array(states)
     assert (states_a[41:50] == ROAD_TOO_ROUGH).all()  # the wrong load shuts the gate at first
     _check_verdicts(states_a, np.array(health), truth)

@@ -30,7 +30,7 @@ def _integer_run(body: np.ndarray, wheel: np.ndarray) -> tuple[np.ndarray, np.nd
     for n, (b, w) in enumerate(zip(body.tolist(), wheel.tolist(), strict=True)):
         est.step(tuple(b), tuple(w), (True,) * 4)
         if (n + 1) % FS == 0:
-            h.append([x / 32768 if k else np.nan for x, k in zip(est.h_ema_q15, est.n_est,
+            h.append([x / 32768 if k else np.nan for x, k in zip(est.h_ema_uq15, est.n_est,
                                                                  strict=True)])
             ms.append(list(est.ms_est_kg))
     return np.array(h), np.array(ms, float)
@@ -77,7 +77,7 @@ def test_agreement_holds_with_ride_heights() -> None:
     for n, (b, w) in enumerate(zip(body.tolist(), wheel.tolist(), strict=True)):
         est.step(tuple(b), tuple(w), (True,) * 4, tuple(rl[n]), tuple(fl[n]))
         if (n + 1) % FS == 0:
-            h_int.append([x / 32768 if k else np.nan for x, k in zip(est.h_ema_q15, est.n_est,
+            h_int.append([x / 32768 if k else np.nan for x, k in zip(est.h_ema_uq15, est.n_est,
                                                                      strict=True)])
     assert all(est.ride_load_kg(c) for c in range(4))  # the ride load is in use
     plain = FloatEstimator(CAL).run(body, wheel)

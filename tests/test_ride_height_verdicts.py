@@ -85,8 +85,8 @@ def test_a_load_estimate_reading_heavy_brings_the_reported_health_down_to_the_ri
     assert static == pytest.approx(spec.load_front_kg, rel=0.02)
     assert est.ms_est_kg[0] * CAL.rh_vs_est_min_q15 > static << 15  # ...
     assert est.ride_load_kg(0) == 0  # ... so the references do not use it
-    assert est.h_ema_q15[0] / 32768 == pytest.approx(1.0, abs=0.02)
-    assert est.hw_ema_q15[0] - est.h_ema_q15[0] > 0.05 * 32768
+    assert est.h_ema_uq15[0] / 32768 == pytest.approx(1.0, abs=0.02)
+    assert est.hw_ema_uq15[0] - est.h_ema_uq15[0] > 0.05 * 32768
 
 
 def test_the_worn_health_takes_part_of_the_ride_load_factor_closer_to_the_truth() -> None:
@@ -105,8 +105,8 @@ def test_the_worn_health_takes_part_of_the_ride_load_factor_closer_to_the_truth(
     for c in range(4):
         assert est.ride_load_kg(c) > est.ms_est_kg[c] * 1.05  # the load estimate reads light
         assert est.stop_frac_q15[c] <= CAL.rough_stop_frac_q15  # no stop contacts
-        err = abs(est.hw_ema_q15[c] / 32768 - truth[c])
-        assert err < abs(full.hw_ema_q15[c] / 32768 - truth[c]) - 0.005
+        err = abs(est.hw_ema_uq15[c] / 32768 - truth[c])
+        assert err < abs(full.hw_ema_uq15[c] / 32768 - truth[c]) - 0.005
     assert not (states[:, [0, 3]] == WORN).any()
     assert (states[-100:, [1, 2]] == WORN).mean(axis=0).min() > 0.6
 

@@ -45,6 +45,10 @@ def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
                    help="ECU calibration (from `shockbench calibrate`; default "
                         "ecu/calibration/default.json): the campaign of a calibration "
                         "variant. With --from-runs: the calibration those runs had")
+    p.add_argument("--ecu", choices=("numba", "c"), default="numba",
+                   help="the batch form that runs the ECU core: numba (ecu.batch.BatchEcu, "
+                        "the default) or c (c/shockbench_core.h compiled with this machine's "
+                        "C compiler: the firmware a C port starts from)")
     p.add_argument("--list", action="store_true", help="print the runs and their commands")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(run=run)
@@ -143,11 +147,20 @@ def run(args: argparse.Namespace) -> int:
         argv += ["--from-runs", str(args.from_runs)]
     if args.calibration is not None:
         argv += ["--calibration", str(args.calibration)]
+    if args.ecu != "numba":
+        argv += ["--ecu", args.ecu]
     if args.publish is not None:
         argv += ["--publish", str(args.publish)]
         if not args.publish.parent.is_dir():
             raise CliError(f"--publish {args.publish}: directory {args.publish.parent} "
                            "does not exist")
+    if args.ecu == "c" and args.from_runs is None:
+        from ecu.c_core import CCoreError, build_library
+
+        try:
+            build_library(calibration)
+        except CCoreError as err:
+            raise CliError(f"--ecu c: {err}") from None
     t0 = time.perf_counter()
     if args.from_runs is not None:
         results = _load_runs(args.from_runs, specs)
@@ -160,13 +173,15 @@ def run(args: argparse.Namespace) -> int:
 
             results = campaign.run_campaign(specs, args.suite, jobs=args.jobs,
                                             progress=not args.no_progress, on_result=save,
-                                            calibration_file=args.calibration)
+                                            calibration_file=args.calibration,
+                                            ecu_form=args.ecu)
     wall = time.perf_counter() - t0
     meta = {"suite": args.suite, "command": " ".join(argv),
             "date": datetime.datetime.now().astimezone().isoformat(timespec="seconds"),
             "code": f"{_code_version()}; ECU sha256 " + ", ".join(
                 sorted({str(r.get("ecu_sha256", "not recorded")) for r in results})),
             "jobs": args.jobs, "wall_s": round(wall, 1),
+            "ecu_batch_form": "/".join(sorted({str(r.get("ecu_form", "numba")) for r in results})),
             "calibration": str(args.calibration) if args.calibration is not None
             else "ecu/calibration/default.json"}
     rep = report.build(results, meta, calibration)

@@ -3,6 +3,8 @@
 
 Suffix rules: ``_q7`` / ``_q15`` / ``_q31`` / ``_q63`` are the CMSIS words (int8 .. int64);
 any other ``_qN`` is N fraction bits in the native int32 word (int64 when N >= 32);
+``_uqN`` is unsigned with one integer bit (``_uq15`` = u16 holding 0 .. 2 - 2**-15, like a
+health; ``_uq31`` = u32), any other N the native u32 (u64 when N >= 32);
 ``_qM_N`` is signed of 1+M+N bits (TI notation, as ``body_q4_11`` = int16); ``_sN`` signed
 N bits, ``_uN`` unsigned N bits. Ints, lists / tuples of ints, and nested ``ecu.core``
 objects (also inside tuples) are walked; frozen dataclasses (parameters and calibration,
@@ -26,6 +28,13 @@ def width_of(name: str) -> tuple[int, bool] | None:
     last = parts[-1]
     if len(parts) >= 3 and _is_digits(last) and _is_q(parts[-2]):
         return 1 + int(parts[-2][1:]) + int(last), True  # _qM_N
+    if len(last) >= 3 and last[:2] == "uq" and _is_digits(last[2:]):
+        n = int(last[2:])
+        if n < 1 or n > 63:
+            return None
+        if n in (7, 15, 31, 63):
+            return n + 1, False
+        return (32 if n < 32 else 64), False
     if len(last) >= 2 and _is_digits(last[1:]):
         n = int(last[1:])
         if n < 1 or n > 64:

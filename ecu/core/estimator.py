@@ -144,10 +144,10 @@ class DamperEstimator:
         self.stop_ticks = [0] * N_CORNERS  # near-stop ticks in the current solve period
         self.stop_frac_q15 = [0] * N_CORNERS  # EMA of the near-stop fraction per period
         # Per corner results.
-        self.health_q15 = [0] * N_CORNERS
-        self.h_ema_q15 = [0] * N_CORNERS
-        self.hw_ema_q15 = [0] * N_CORNERS  # smoothed health for the WORN decision
-        self.spread_q15 = [Q15_MAX] * N_CORNERS
+        self.health_uq15 = [0] * N_CORNERS
+        self.h_ema_uq15 = [0] * N_CORNERS
+        self.hw_ema_uq15 = [0] * N_CORNERS  # smoothed health for the WORN decision
+        self.spread_uq15 = [Q15_MAX] * N_CORNERS
         self.n_est = [0] * N_CORNERS
         self.ms_est_kg = [0] * N_CORNERS
         self.ms_gate_kg = [0] * N_CORNERS  # smoothed load estimate used by the stop gate
@@ -645,28 +645,28 @@ class DamperEstimator:
             # the same factor, also where the references distrust that load (however much
             # lighter it reads). It stays <= hw, so the WORN decision is unchanged.
             hq = _lower_to_load(hq, m_static, ms_kg)
-            self.health_q15[c] = hq
+            self.health_uq15[c] = hq
             if self.n_est[c] == 0:
                 self.ms_gate_kg[c] = ms_kg
             else:
                 self.ms_gate_kg[c] += (ms_kg - self.ms_gate_kg[c]) >> 3
             if self.n_est[c] == 0:
-                self.h_ema_q15[c] = hq
-                self.hw_ema_q15[c] = hw
+                self.h_ema_uq15[c] = hq
+                self.hw_ema_uq15[c] = hw
             else:
                 ke = cal.h_ema_shift
-                self.hw_ema_q15[c] += (hw - self.hw_ema_q15[c]) >> ke
-                self.h_ema_q15[c] += (hq - self.h_ema_q15[c]) >> ke
-                dev = hq - self.h_ema_q15[c]
+                self.hw_ema_uq15[c] += (hw - self.hw_ema_uq15[c]) >> ke
+                self.h_ema_uq15[c] += (hq - self.h_ema_uq15[c]) >> ke
+                dev = hq - self.h_ema_uq15[c]
                 dev = -dev if dev < 0 else dev
-                self.spread_q15[c] += (dev - self.spread_q15[c]) >> 3
+                self.spread_uq15[c] += (dev - self.spread_uq15[c]) >> 3
             if self.n_est[c] < 0x7FFF:
                 self.n_est[c] += 1
             # Confidence = data fraction x (1 - spread / reference), in 0.5 % steps.
             vt = self.valid_ticks[ax]
             vt = vt if vt < cal.conf_ticks_full else cal.conf_ticks_full
             data_q15 = (vt * self._conf_data_q30) >> 15
-            sp = self.spread_q15[c] * self._conf_spread_q30 >> 15
+            sp = self.spread_uq15[c] * self._conf_spread_q30 >> 15
             sp_q15 = 32768 - sp if sp < 32768 else 0
             self.conf_halfpct[c] = (data_q15 * sp_q15 * 200) >> 30
 
@@ -688,7 +688,7 @@ class DamperEstimator:
                 s = WORN if (not self.rough_hold[c] and sf <= cal.rough_worn_stop_frac_q15
                              and not load_out and self.vrel_rms_q8v[c] >= cal.vrel_min_q8v
                              and self.conf_halfpct[c] >= cal.conf_min_halfpct
-                             and self.h_ema_q15[c] < w and self.hw_ema_q15[c] < w) else (
+                             and self.h_ema_uq15[c] < w and self.hw_ema_uq15[c] < w) else (
                     ROAD_TOO_ROUGH)
             elif load_out:
                 s = NO_VERDICT_LOAD
@@ -697,15 +697,15 @@ class DamperEstimator:
             elif self.conf_halfpct[c] < cal.conf_min_halfpct:
                 s = LEARNING
             else:
-                h = self.h_ema_q15[c]
+                h = self.h_ema_uq15[c]
                 v = self.verdict[c]
-                if h < cal.worn_q15 and self.hw_ema_q15[c] < cal.worn_q15:
+                if h < cal.worn_q15 and self.hw_ema_uq15[c] < cal.worn_q15:
                     v = WORN
                 elif h > cal.ok_q15:
                     v = OK
                 elif v not in (OK, WORN):
                     v = OK
-                elif v == WORN and self.hw_ema_q15[c] > cal.ok_q15:
+                elif v == WORN and self.hw_ema_uq15[c] > cal.ok_q15:
                     v = OK
                 self.verdict[c] = v
                 s = v
@@ -742,5 +742,5 @@ class DamperEstimator:
 
     def reported_health_q15(self, c: int) -> int:
         """HEALTH signal: the smoothed estimate (Q1.15 unsigned, 0 before the first solve)."""
-        h = self.h_ema_q15[c]
+        h = self.h_ema_uq15[c]
         return 0 if h < 0 else (0xFFFF if h > 0xFFFF else h)

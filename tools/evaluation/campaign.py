@@ -290,10 +290,13 @@ RunEcu = Callable[[Any], Any]
 
 
 def run_one(spec: RunSpec, suite: str = "quick", run_ecu: RunEcu | None = None,
-            calibration: Any = None, calibration_file: Path | None = None) -> dict[str, Any]:
+            calibration: Any = None, calibration_file: Path | None = None,
+            ecu_form: str = "numba") -> dict[str, Any]:
     """Simulate `spec`, run the ECU (a fresh core of `calibration`, default the live ECU's)
     over it, and measure: a JSON-able dict. `calibration_file`: where `calibration` came
-    from, if not the default file (for the ECU digest and the reproduce command)."""
+    from, if not the default file (for the ECU digest and the reproduce command).
+    `ecu_form`: the batch form that runs the core, "numba" (`ecu.batch.BatchEcu`) or "c"
+    (`ecu.c_core.CEcu`, the C core)."""
     import time
 
     from plant.batch import run_batch
@@ -308,7 +311,8 @@ def run_one(spec: RunSpec, suite: str = "quick", run_ecu: RunEcu | None = None,
     t0 = time.perf_counter()
     if run_ecu is None:
         # the batch form: bit-identical to the streaming core (tests/test_ecu_batch.py)
-        trace = streaming_ecu(view, core=default_core(calibration), batch=True)
+        trace = streaming_ecu(view, core=default_core(calibration), batch=True,
+                              batch_form=ecu_form)
     else:
         trace = run_ecu(view)
     t_ecu = time.perf_counter() - t0
@@ -316,22 +320,28 @@ def run_one(spec: RunSpec, suite: str = "quick", run_ecu: RunEcu | None = None,
     ind = indicators.run_indicators(view)
     return {"run_id": spec.run_id, "spec": spec.as_dict(),
             "command": spec.reproduce_command(suite, calibration_file),
-            "ecu_sha256": ecu_digest(calibration_file),
+            "ecu_sha256": ecu_digest(calibration_file, ecu_form), "ecu_form": ecu_form,
             "metrics": m, "indicators": ind,
             "wall_s": {"plant": round(t_sim, 3), "ecu": round(t_ecu, 3)}}
 
 
 def run_campaign(specs: Sequence[RunSpec], suite: str, jobs: int = 1, progress: bool = True,
                  on_result: Callable[[dict[str, Any]], None] | None = None,
-                 calibration_file: Path | None = None) -> list[dict[str, Any]]:
+                 calibration_file: Path | None = None,
+                 ecu_form: str = "numba") -> list[dict[str, Any]]:
     """run_one over `specs` on `jobs` processes, with the ECU calibration of
-    `calibration_file` (default: the live ECU's); results in the order of `specs`."""
+    `calibration_file` (default: the live ECU's) in the batch form `ecu_form`; results in
+    the order of `specs`."""
     from tqdm import tqdm
 
     from tools.evaluation.ecurun import load_calibration
 
     # one firmware + calibration snapshot for every run
     calibration = load_calibration(calibration_file)
+    if ecu_form == "c":
+        from ecu.c_core import build_library
+
+        build_library(calibration)  # once, before the workers load it from the cache
     jobs = max(1, min(jobs, len(specs)))
     results: dict[str, dict[str, Any]] = {}
     bar = tqdm(total=len(specs), desc=f"eval {suite}", unit="run", disable=not progress,
@@ -340,11 +350,12 @@ def run_campaign(specs: Sequence[RunSpec], suite: str, jobs: int = 1, progress: 
         if jobs == 1:
             for s in specs:
                 _collect(results, run_one(s, suite, calibration=calibration,
-                                          calibration_file=calibration_file), bar, on_result)
+                                          calibration_file=calibration_file,
+                                          ecu_form=ecu_form), bar, on_result)
         else:
             with ProcessPoolExecutor(max_workers=jobs) as pool:
-                futures = [pool.submit(run_one, s, suite, None, calibration, calibration_file)
-                           for s in specs]
+                futures = [pool.submit(run_one, s, suite, None, calibration, calibration_file,
+                                       ecu_form) for s in specs]
                 for f in as_completed(futures):
                     _collect(results, f.result(), bar, on_result)
     finally:

@@ -16,7 +16,8 @@ decoded): the tests compare the two.
 
 `run_ecu(..., batch=True)` runs the batch form `ecu.batch.BatchEcu` instead (numba kernel,
 bit-identical to the streaming core per tick: tests/test_ecu_batch.py); same EcuTrace.
-The default stays the streaming core.
+`batch_form="c"` runs the C core (`ecu.c_core.CEcu`, c/shockbench_core.h compiled here:
+tests/test_c_core.py, tests/test_c_ecu_form.py). The default stays the streaming core.
 """
 
 from __future__ import annotations
@@ -78,15 +79,18 @@ class EcuTrace:
 
 
 @functools.lru_cache(maxsize=4)
-def ecu_digest(calibration_file: Path | None = None) -> str:
-    """sha256 (12 hex) of the ECU firmware (ecu/core/*.py) and its calibration file (default
-    ecu/calibration/default.json), as this process loaded them."""
+def ecu_digest(calibration_file: Path | None = None, batch_form: str = "numba") -> str:
+    """sha256 (12 hex) of the ECU firmware (ecu/core/*.py, or for the C form the headers
+    c/*.h it compiles) and its calibration file (default ecu/calibration/default.json), as
+    this process loaded them."""
     import ecu.core.pipeline as pipeline
 
     root = Path(pipeline.__file__).resolve().parents[1]
     default = root / "calibration" / "default.json"
     h = hashlib.sha256()
-    for f in sorted((root / "core").glob("*.py")):
+    sources = (sorted((root / "core").glob("*.py")) if batch_form != "c"
+               else sorted((root.parent / "c").glob("*.h")))
+    for f in sources:
         h.update(f.name.encode())
         h.update(f.read_bytes())
     # the calibration by its content (under the default's name): a copy digests the same
@@ -195,17 +199,18 @@ def ride_inputs(result: Any, n: int) -> tuple[np.ndarray, np.ndarray] | None:
 
 def run_ecu(result: Any, core: Any = None,
             on_status: Callable[[int, Any], None] | None = None,
-            batch: bool = False) -> EcuTrace:
+            batch: bool = False, batch_form: str = "numba") -> EcuTrace:
     """Step the ECU over every tick of `result` (a plant.sim.SimResult or anything with
     `body_raw`, `wheel_raw`, `speed_kph`); returns the status trace (see module docstring).
 
-    `batch=True`: the bit-identical batch form; `core` (default: the live ECU's) must not
-    have stepped yet, and is only read (calibration, DTC memory), not advanced."""
+    `batch=True`: a bit-identical batch form, `batch_form` "numba" (`ecu.batch.BatchEcu`)
+    or "c" (`ecu.c_core.CEcu`); `core` (default: the live ECU's) must not have stepped yet,
+    and is only read (calibration, DTC memory), not advanced."""
     from ecu.core.pipeline import CoreInput
 
     core = core if core is not None else default_core()
     if batch:
-        return _run_ecu_batch(result, core, on_status)
+        return _run_ecu_batch(result, core, on_status, batch_form)
     body = _counts(result, "body_raw")
     wheel = _counts(result, "wheel_raw")
     speed_kph = np.asarray(result.speed_kph, dtype=float).tolist()
@@ -241,8 +246,8 @@ def run_ecu(result: Any, core: Any = None,
     return _trace(rows_tick, rows, _final_dtcs(out.dtc_status), bool(out.amber_lamp))
 
 
-def _run_ecu_batch(result: Any, core: Any,
-                   on_status: Callable[[int, Any], None] | None) -> EcuTrace:
+def _run_ecu_batch(result: Any, core: Any, on_status: Callable[[int, Any], None] | None,
+                   batch_form: str = "numba") -> EcuTrace:
     from ecu.batch import BatchEcu
     from ecu.core.dtc import DTC_CODES
     from ecu.core.pipeline import CoreOutput, CornerStatus
@@ -253,9 +258,17 @@ def _run_ecu_batch(result: Any, core: Any,
     if body.shape[0] != n or wheel.shape[0] != n:
         raise ValueError(f"counts have {body.shape[0]} ticks, speed_kph {n}")
     rides = ride_inputs(result, n)
-    out = BatchEcu.from_core(core).run(body, wheel, None, cycle_start_after=(0,),
-                                       ride_height_s12=None if rides is None else rides[0],
-                                       ride_fresh=None if rides is None else rides[1])
+    if batch_form == "numba":
+        ecu: Any = BatchEcu.from_core(core)
+    elif batch_form == "c":
+        from ecu.c_core import CEcu
+
+        ecu = CEcu.from_core(core)
+    else:
+        raise ValueError(f"batch_form must be 'numba' or 'c', got {batch_form!r}")
+    out = ecu.run(body, wheel, None, cycle_start_after=(0,),
+                  ride_height_s12=None if rides is None else rides[0],
+                  ride_fresh=None if rides is None else rides[1])
     rows_tick = list(range(0, n, STATUS_EVERY_TICKS))
     dtc_idx = list(damper_dtc_indices())
     if on_status is not None:

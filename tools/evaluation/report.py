@@ -16,6 +16,11 @@ ECU_FORM_NOTE = ("ECU: the batch form `ecu.batch.BatchEcu` (a numba kernel prove
                  "the streaming `EcuCore` of ecu/core/pipeline.py by tests/test_ecu_batch.py), "
                  "fed per tick exactly what the live node feeds the streaming core; one run "
                  "per worker process.")
+ECU_FORM_NOTE_C = ("ECU: the C core (c/shockbench_core.h, compiled with this machine's C "
+                   "compiler by `ecu.c_core.CEcu`; state for state the same as the streaming "
+                   "`EcuCore` of ecu/core/pipeline.py by tests/test_c_core.py), fed per tick "
+                   "exactly what the live node feeds the streaming core; one run per worker "
+                   "process.")
 METHOD = [
     "## Method", "",
     "- Runs (`tools/evaluation/campaign.py`): Monte Carlo draws, each from its own seed "
@@ -89,7 +94,8 @@ def build(results: Sequence[dict[str, Any]], meta: dict[str, Any],
               "speed_bin": r["speed_bin"], "command": r["command"]}
              for r in metrics.worst(rows)]
     return {
-        "meta": {**meta, "ecu_form": ECU_FORM_NOTE, "runs": len(results),
+        "meta": {**meta, "ecu_form": ECU_FORM_NOTE_C if meta.get("ecu_batch_form") == "c"
+                 else ECU_FORM_NOTE, "runs": len(results),
                  "corners": len(rows),
                  "ride_height_runs": sum(bool(r.get("spec", {}).get("ride_height"))
                                          for r in results),
