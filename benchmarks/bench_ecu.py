@@ -102,8 +102,8 @@ STATE_WORDS: dict[str, int] = {
     "conf_halfpct": 1, "vrel_rms_q8v": 4, "verdict": 1, "state": 1, "ticks": 4, "vshift": 1,
 }
 UNSIGNED = {"ride_trusted", "rs_u8", "ys_u8",
-            "health_uq15", "h_ema_uq15", "hw_ema_uq15", "rh_n_u16", "conf_halfpct", "verdict",
-            "state", "ticks", "vshift", "n_acc",
+            "health_uq15", "h_ema_uq15", "hw_ema_uq15", "spread_uq15", "rh_n_u16",
+            "conf_halfpct", "verdict", "state", "ticks", "vshift", "n_acc",
             "holdoff", "valid_ticks", "rough_hold", "stop_ticks", "n_est", "ms_est_kg",
             "ms_gate_kg", "vrel_rms_q8v"}
 BIQUADS = ("lp_x", "lp_r", "lp_f", "lp_y", "lp_h")

@@ -1,13 +1,16 @@
 """Replay throughput against the floor any replay pays, and the one-hour projection.
 
     python benchmarks/bench_replay.py [--seconds 60] [--log FILE] [--repeat 3]
-                                      [--no-streaming] [--mypyc-dir DIR]
+                                      [--no-streaming] [--c] [--mypyc-dir DIR]
 
 - floor: python-can's `can.LogReader` over the log, decoding every frame the DBC knows with
   cantools (`Message.decode(data, scaling=False, decode_choices=False)`, what the ECU does).
 - read: `tools.replay.read_log` alone (python-can's reader plus bad-line bookkeeping).
 - batch: `replay_file(..., engine="batch")`: the log read into arrays, E2E and signals
   vectorised, the numba batch ECU (ecu.batch), the node's output frames (tools/replay/fast.py).
+- c (with `--c`): `replay_file(..., engine="c")`: the batch engine with the C core
+  (c/shockbench_core.h compiled here) instead of the numba kernel; outputs must be
+  bit-identical to batch.
 - aligned: the batch engine on the same log with one ACCEL frame's CRC broken (candump logs
   only), so it takes its general route: the node's E2E receivers and TickAligner in Python.
 - streaming: `replay_file(..., engine="streaming")`: every frame through EcuNode and the pure
@@ -199,6 +202,7 @@ def main() -> None:
     ap.add_argument("--log", type=Path, help="benchmark this log instead")
     ap.add_argument("--repeat", type=int, default=3, help="best of N (default 3)")
     ap.add_argument("--mypyc-dir", type=Path, help="also replay with a mypyc build of ecu/core")
+    ap.add_argument("--c", action="store_true", help="also the c engine (the C core)")
     ap.add_argument("--no-streaming", action="store_true",
                     help="skip the streaming engine (long logs)")
     args = ap.parse_args()
@@ -216,8 +220,10 @@ def main() -> None:
         n, digest_b = replay(path, "batch")  # first run: loads (or compiles) the numba kernel
         t_cold = time.perf_counter() - t0
         # interleaved, best of N each: the machine is shared, load comes and goes
-        t_floor = t_read = t_batch = t_stream = t_aligned = float("inf")
-        digest = None
+        t_floor = t_read = t_batch = t_stream = t_aligned = t_ccore = float("inf")
+        digest = digest_cc = None
+        if args.c:
+            replay(path, "c")  # first run: builds (or loads) the C library
         for _ in range(args.repeat):
             t, n_floor = best_of(1, lambda: floor(path))
             t_floor = min(t_floor, t)
@@ -225,6 +231,9 @@ def main() -> None:
             t_read = min(t_read, t)
             t, (n, digest_b) = best_of(1, lambda: replay(path, "batch"))
             t_batch = min(t_batch, t)
+            if args.c:
+                t, (n, digest_cc) = best_of(1, lambda: replay(path, "c"))
+                t_ccore = min(t_ccore, t)
             if broken is not None:
                 t, _ = best_of(1, lambda: replay(broken, "batch", aligned=True))
                 t_aligned = min(t_aligned, t)
@@ -240,6 +249,12 @@ def main() -> None:
               f"1 h of 4-corner driving in {FRAMES_PER_HOUR / fps_b:.0f} s "
               f"(first run {t_cold:.2f} s: {n / t_cold:.0f} frames/s)")
         print(f"       outputs: {digest_b}")
+        if args.c:
+            fps_cc = n / t_ccore
+            same = "bit-identical" if digest_cc == digest_b else f"DIFFERENT ({digest_cc})"
+            print(f"c      (engine=c, the C core):        {fps_cc:10.0f} frames/s, "
+                  f"ratio to floor {t_ccore / t_floor:.2f}, "
+                  f"1 h in {FRAMES_PER_HOUR / fps_cc:.0f} s, outputs {same} to batch")
         if broken is not None:
             fps_a = n / t_aligned
             print(f"aligned (batch, general route):       {fps_a:10.0f} frames/s, "

@@ -139,6 +139,8 @@ def _load(path: Path) -> ctypes.CDLL:
     lib.sb_lib_run.argtypes = [ctypes.c_void_p, ctypes.c_long, _I16, _I16, _U8, _I32, _I16,
                                _U8, _U8, _U8, _U16, _U8, _U8, _U16, _U8, _U8]
     lib.sb_lib_run.restype = None
+    lib.sb_lib_start_operation_cycle.argtypes = [ctypes.c_void_p]
+    lib.sb_lib_start_operation_cycle.restype = None
     return lib
 
 
@@ -181,6 +183,10 @@ class CEcu:
             raise ValueError("CEcu.from_core: only the default DTC, plausibility and "
                              "ride-monitor configuration")
         return cls(core.cal)
+
+    def start_operation_cycle(self) -> None:
+        """EcuCore.start_operation_cycle (between `run` blocks)."""
+        self._lib.sb_lib_start_operation_cycle(self._core)
 
     def run(self, body_q4_11: np.ndarray, wheel_q4_11: np.ndarray,
             sample_ok: np.ndarray | None = None, cycle_start_after: tuple[int, ...] = (),

@@ -19,6 +19,7 @@ from dbc import codec, e2e, load_database
 from plant.frames import ignition_off_frame, iter_frames, write_log
 from plant.scenario import Scenario
 from plant.sim import run
+from tests.c_build import needs_cc
 from tools import cli
 from tools.replay import engine as engine_module
 from tools.replay import fast, replay_file
@@ -492,3 +493,23 @@ def read_table_of(path: Path):
     from tools.replay.table import read_table
 
     return read_table(path, ReadStats(str(path)))
+
+
+@needs_cc
+def test_the_c_engine_gives_the_streaming_result(
+        worn_log: Path, short_frames: list[can.Message], tmp_path: Path,
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """`--engine c`: the batch engine's plan with the C core (c/shockbench_core.h, compiled
+    here) stepping the ticks: the streaming engine's result, frame for frame, on the worn
+    drive in odd blocks and on a short drive with an ignition off and on between blocks."""
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    monkeypatch.setattr(fast, "BLOCK_TICKS", 997)
+    used, doc = assert_same(worn_log, "c")
+    assert used == "c" and doc["corners"]["FL"]["service_damper"]
+    frames = [can.Message(timestamp=f.timestamp, arbitration_id=f.arbitration_id,
+                          data=bytes(f.data), is_extended_id=f.is_extended_id)
+              for f in short_frames]
+    ignition_off_on(frames)
+    used, doc = assert_same(write(frames, tmp_path / "ignition.log"), "c")
+    assert used == "c"
+    assert cli.main(["replay", str(tmp_path / "ignition.log"), "--engine", "c", "--json"]) == 0

@@ -41,7 +41,8 @@ def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument("--calibration", type=Path, default=None, metavar="JSON",
                         help="ECU calibration (default ecu/calibration/default.json)")
     parser.add_argument("--engine", choices=ENGINES, default="auto",
-                        help="batch: the numba batch ECU (regular logs only); streaming: every "
+                        help="batch: the numba batch ECU (regular logs only); c: the same "
+                             "with the C core of c/ compiled here; streaming: every "
                              "frame through the live node and core; auto (default): batch "
                              "where the log allows it (docs/replay.md)")
     add_corners_argument(parser)
@@ -103,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
                              keep_outputs=args.check_recorded, keep_recorded=args.check_recorded,
                              engine=args.engine)
     except Irregular as err:
-        raise CliError(f"{args.file}: --engine batch cannot replay this log: {err} "
+        raise CliError(f"{args.file}: --engine {args.engine} cannot replay this log: {err} "
                        "(use --engine auto or streaming)") from None
     except LogReadError as err:
         raise CliError(str(err)) from None

@@ -328,7 +328,7 @@ def build_core(calibration: Path | None = None, corners: str | None = None) -> A
     return ecu_build_core(argparse.Namespace(calibration=calibration, corners=corners), None)
 
 
-ENGINES = ("auto", "batch", "streaming")
+ENGINES = ("auto", "batch", "c", "streaming")
 # auto: below this file size the streaming engine finishes before the batch engine has
 # loaded its numba kernel (~1 s per process; ~20k frames of candump text)
 AUTO_BATCH_MIN_BYTES = 1_000_000
@@ -340,8 +340,9 @@ def replay_file(path: str | PathLike[str], core: Any | None = None,
     """Replay the log at `path` through a fresh ECU (or `core`) as fast as possible.
 
     engine "streaming": every frame through EcuNode and EcuCore (the reference); "batch":
-    `tools.replay.fast` (the same result for a regular log, `Irregular` otherwise); "auto":
-    batch for a log of at least AUTO_BATCH_MIN_BYTES that allows it, else streaming
+    `tools.replay.fast` (the same result for a regular log, `Irregular` otherwise); "c": the
+    same with the C core (c/shockbench_core.h, compiled here) instead of the numba kernel;
+    "auto": batch for a log of at least AUTO_BATCH_MIN_BYTES that allows it, else streaming
     (`engine_reason` says why)."""
     if engine not in ENGINES:
         raise ValueError(f"engine {engine!r} is not one of {', '.join(ENGINES)}")
@@ -357,9 +358,10 @@ def replay_file(path: str | PathLike[str], core: Any | None = None,
 
         try:
             return replay_batch(path, core, keep_outputs=keep_outputs,
-                                keep_recorded=keep_recorded)
+                                keep_recorded=keep_recorded,
+                                form="c" if engine == "c" else "numba")
         except Irregular as err:
-            if engine == "batch":
+            if engine in ("batch", "c"):
                 raise
             reason = str(err)
     result = replay_streaming(path, core, keep_outputs=keep_outputs,

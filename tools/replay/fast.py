@@ -440,9 +440,10 @@ def _message(table: FrameTable, i: int) -> can.Message:
                        dlc=int(table.dlc[i]), data=data)
 
 
-def make_batch(core: Any) -> Any:
-    """`ecu.batch.BatchEcu` in the state of `core`; Irregular if the batch form cannot run
-    it (not a fresh EcuCore, or a calibration beyond the kernel's bounds)."""
+def make_batch(core: Any, form: str = "numba") -> Any:
+    """`ecu.batch.BatchEcu` (form "numba") or the C core `ecu.c_core.CEcu` (form "c") in the
+    state of `core`; Irregular if that form cannot run it (not a fresh EcuCore, a calibration
+    beyond the kernel's bounds, no C compiler)."""
     try:
         from ecu.batch import BatchEcu
         from ecu.core.pipeline import EcuCore
@@ -450,6 +451,13 @@ def make_batch(core: Any) -> Any:
         raise Irregular(f"the batch ECU is not available ({err})") from None
     if not isinstance(core, EcuCore):
         raise Irregular(f"the core is a {type(core).__name__}, not a fresh EcuCore")
+    if form == "c":
+        from ecu.c_core import CCoreError, CEcu
+
+        try:
+            return CEcu.from_core(core)
+        except (ValueError, CCoreError) as err:
+            raise Irregular(str(err)) from None
     try:
         return BatchEcu.from_core(core)
     except ValueError as err:
@@ -551,10 +559,11 @@ def _distance(speed_sum_q9_7: int) -> Any:
 
 
 def replay_batch(path: str | PathLike[str], core: Any, keep_outputs: bool = False,
-                 keep_recorded: bool = False) -> ReplayResult:
-    """The streaming engine's `ReplayResult` for the log at `path`, by the batch ECU;
-    Irregular (before or after reading) if the log or the core needs the streaming engine."""
-    ecu = make_batch(core)
+                 keep_recorded: bool = False, form: str = "numba") -> ReplayResult:
+    """The streaming engine's `ReplayResult` for the log at `path`, by the batch ECU (or,
+    form "c", the C core); Irregular (before or after reading) if the log or the core needs
+    the streaming engine."""
+    ecu = make_batch(core, form)
     stats = ReadStats(str(path))
     gc_was_on = gc.isenabled()
     gc.disable()  # millions of short-lived messages and tuples, no cycles: 20 % faster
@@ -564,7 +573,7 @@ def replay_batch(path: str | PathLike[str], core: Any, keep_outputs: bool = Fals
     finally:
         if gc_was_on:
             gc.enable()
-    r = ReplayResult(stats, engine="batch", engine_reason=p.irregular)
+    r = ReplayResult(stats, engine="c" if form == "c" else "batch", engine_reason=p.irregular)
     r.unknown_frames = p.unknown_frames
     r.diagnostic_frames = p.diagnostic_frames
     r.frames_other = p.frames_other
