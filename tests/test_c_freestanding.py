@@ -1,0 +1,70 @@
+"""The C core builds as firmware would build it: freestanding C99 (only <stdint.h>, no
+libc), with the warnings firmware projects turn into errors (-Wconversion,
+-Wsign-conversion, -Wshadow, -Wcast-align, -Wstrict-prototypes), for this machine and,
+where the compiler can, for a 32-bit target (-m32); and its state fits the 512 B per corner
+budget there, checked at compile time."""
+
+from __future__ import annotations
+
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from ecu.calibration_c import calibration_to_c_header
+from ecu.calibration_io import load_calibration
+from tests.c_build import CC, REPO, needs_cc
+
+pytestmark = needs_cc
+
+FIRMWARE = r"""
+#include <stdint.h>
+#include "shockbench_calibration.h"
+#include "shockbench_core.h"
+
+/* the per-corner state budget (issue target <= 512 B): estimator and ride-height monitor
+   shared over four corners, plus a corner's accelerometer monitors */
+typedef char sb_state_budget[((sizeof(sb_est_t) + sizeof(sb_ride_mon_t)) / 4
+                              + sizeof(sb_corner_mon_t) <= @BUDGET@) ? 1 : -1];
+
+static sb_core_t core;
+
+int ecu_init(void) { return sb_core_init(&core, &SHOCKBENCH_CALIBRATION, 0); }
+
+uint8_t ecu_tick(const int16_t body[4], const int16_t wheel[4], const uint8_t ok[4],
+                 int32_t speed_q9_7, const int16_t ride_s12[4], const uint8_t fresh[4]) {
+    sb_core_step(&core, body, wheel, ok, speed_q9_7, ride_s12, fresh);
+    return core.amber_lamp;
+}
+"""
+FLAGS = ["-std=c99", "-ffreestanding", "-Os", "-Wall", "-Wextra", "-Werror", "-pedantic",
+         "-Wconversion", "-Wsign-conversion", "-Wshadow", "-Wcast-align",
+         "-Wstrict-prototypes"]
+
+
+def _compile(tmp_path: Path, extra: list[str], budget: int = 512) -> subprocess.CompletedProcess:
+    assert CC is not None
+    (tmp_path / "shockbench_calibration.h").write_text(calibration_to_c_header(load_calibration()))
+    src = tmp_path / "firmware.c"
+    src.write_text(FIRMWARE.replace("@BUDGET@", str(budget)))
+    return subprocess.run([CC, *FLAGS, *extra, "-I", str(REPO / "c"), "-I", str(tmp_path), "-c",
+                           str(src), "-o", str(tmp_path / "firmware.o")],
+                          capture_output=True, text=True)
+
+
+def test_the_core_builds_freestanding_with_firmware_warnings(tmp_path: Path) -> None:
+    build = _compile(tmp_path, [])
+    assert build.returncode == 0, build.stderr
+
+
+def test_the_budget_check_can_fail(tmp_path: Path) -> None:
+    build = _compile(tmp_path, [], budget=400)
+    assert build.returncode != 0 and "sb_state_budget" in build.stderr
+
+
+def test_the_core_builds_for_a_32_bit_target(tmp_path: Path) -> None:
+    probe = _compile(tmp_path, ["-m32"])
+    if probe.returncode != 0 and ("-m32" in probe.stderr or "unrecognized" in probe.stderr
+                                  or "not supported" in probe.stderr):
+        pytest.skip(f"this compiler has no 32-bit target: {probe.stderr.strip()[:200]}")
+    assert probe.returncode == 0, probe.stderr
