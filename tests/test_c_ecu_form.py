@@ -96,3 +96,15 @@ def test_eval_with_the_c_core_gives_the_numba_forms_metrics(tmp_path: Path) -> N
     assert a["metrics"] == b["metrics"]
     report = (tmp_path / "c" / "report.md").read_text()
     assert "the C core (c/shockbench_core.h" in report
+
+
+def test_eval_and_replay_name_a_missing_compiler(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                 capsys: pytest.CaptureFixture[str]) -> None:
+    monkeypatch.setenv("CC", str(tmp_path / "no-cc"))
+    assert main(["eval", "--suite", "quick", "--only", RUN, "--out", str(tmp_path / "o"),
+                 "--no-progress", "--ecu", "c"]) == 2
+    assert "--ecu c: the C compiler" in capsys.readouterr().err
+    log = tmp_path / "empty.log"
+    log.write_text("(0.000000) vcan0 100#0000000000000000\n")
+    assert main(["replay", str(log), "--engine", "c"]) == 2
+    assert "--engine c cannot replay this log: the C compiler" in capsys.readouterr().err
