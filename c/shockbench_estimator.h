@@ -2,7 +2,7 @@
  * per-axle least squares on the body force balance, its gates, the 1 s solves, the load
  * and health rescalings and the corner states), state for state the same as the Python
  * (tests/test_c_estimator.py runs both on simulated drives and pathological inputs, built
- * with -fsanitize=undefined, and compares every state word once a second).
+ * with -fsanitize=undefined, and compares every state word every 100 ticks).
  *
  * Use: include stdint.h, the calibration header that `shockbench calibrate --c-header
  * FILE.h` writes (shockbench_calibration_t), then this header. sb_est_init once, then
@@ -12,9 +12,11 @@
  * loops run over the 4 corners, the 10 regressors and the two 8-point tables.
  *
  * Formats are those of the Python's names and docs/estimator.md; the declared words of
- * benchmarks/bench_ecu.py (STATE_WORDS) are the C types here. The one difference: `ticks`
- * is a uint32_t, so after 2^32 ticks (248 days of uninterrupted ticks) it wraps and the
- * corners show INIT for the warm-up again; the Python's counter does not wrap.
+ * benchmarks/bench_ecu.py (STATE_WORDS) are the C types here. Two differences: `ticks` is
+ * a uint32_t, so after 2^32 ticks (248 days of uninterrupted ticks) it wraps and the
+ * corners show INIT for the warm-up again (the Python's counter does not wrap); and
+ * sb_est_init refuses a calibration whose sums could leave int64 (see there), where the
+ * Python would form them exactly.
  */
 #ifndef SHOCKBENCH_ESTIMATOR_H
 #define SHOCKBENCH_ESTIMATOR_H
@@ -40,7 +42,7 @@ enum sb_est_state {
     SB_ROAD_TOO_ROUGH = 5, SB_SENSOR_FAULT = 6, SB_NO_VERDICT_LOAD = 7
 };
 
-/* One first-order biquad stage, Direct Form I: x[n-1], x[n-2], y[n-1], y[n-2]. */
+/* One biquad (second-order section) state, Direct Form I: x[n-1], x[n-2], y[n-1], y[n-2]. */
 typedef struct {
     int32_t state_q31[4];
 } sb_biquad1_t;
