@@ -2,7 +2,7 @@
 
     python benchmarks/second_simulator.py [--stress [--heavy]] [--seed-offset N] [--jobs 2]
                                           [--max-s 600] [--calibration JSON] [--out FILE.json]
-                                          [--ride-height] [--scale-tol T]
+                                          [--ride-height] [--scale-tol T] [--ecu c]
 
 Every class A-D at 30, 60, 100 and 130 km/h, front loads 500, 566 and 640 kg (rears at the
 same fraction of their 480 kg design load), strut friction 0, 80 or 150 N (cycled), damper
@@ -133,10 +133,10 @@ def simulate(run: dict[str, Any], ride_height: bool = False
 
 
 def one(run: dict[str, Any], calibration: Path | None = None,
-        ride_height: bool = False) -> dict[str, Any]:
+        ride_height: bool = False, ecu_form: str = "numba") -> dict[str, Any]:
     drive, sig, ecu_in = simulate(run, ride_height)
     core = default_core(load_calibration(calibration)) if calibration is not None else None
-    trace = run_ecu(ecu_in, core, batch=True)
+    trace = run_ecu(ecu_in, core, batch=True, batch_form=ecu_form)
     m = metrics.run_metrics(trace, ecu_in.speed_kph, [run["health"][c] for c in CORNERS])
     rear_kg = run["load_front_kg"] * second_sim.REAR_MS_DESIGN_KG / second_sim.MS_DESIGN_KG
     for c, row in zip(CORNERS, m["corners"], strict=True):  # static clearance to the stop
@@ -190,6 +190,9 @@ def main() -> int:
                         help="with --stress: fronts 660-700 kg, on their bumpstops")
     parser.add_argument("--ride-height", action="store_true",
                         help="the ECU also gets ride heights (see the module docstring)")
+    parser.add_argument("--ecu", choices=("numba", "c"), default="numba",
+                        help="the batch form that runs the ECU core: numba (default) or c "
+                        "(c/shockbench_core.h compiled here, ecu.c_core)")
     parser.add_argument("--scale-tol", type=float, default=0.0, metavar="T",
                         help="accelerometer sensitivity errors uniform in +-T (default 0)")
     args = parser.parse_args()
@@ -197,12 +200,16 @@ def main() -> int:
         parser.error("--heavy needs --stress")
     if not 0.0 <= args.scale_tol < 0.5:
         parser.error(f"--scale-tol must be in [0, 0.5), got {args.scale_tol:g}")
+    if args.ecu == "c":
+        from ecu.c_core import build_library
+
+        build_library(load_calibration(args.calibration))  # once, before the workers
     t0 = time.perf_counter()
     with ProcessPoolExecutor(args.jobs) as pool:
         grid = [{**r, "scale_tol": args.scale_tol}
                 for r in runs(args.max_s, args.stress, args.seed_offset, args.heavy)]
         results = list(pool.map(one, grid, [args.calibration] * len(grid),
-                                [args.ride_height] * len(grid)))
+                                [args.ride_height] * len(grid), [args.ecu] * len(grid)))
     s = summary(results, args.calibration)
     print(f"{len(results)} runs, {s['corners']} corners, {time.perf_counter() - t0:.0f} s")
     fa, det = s["false_alarms"], s["detection"]
