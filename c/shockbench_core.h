@@ -309,6 +309,155 @@ static inline void sb_ff_clear(sb_ff_t *f, int index) {
     if (index < 0) f->cycle_u16 = 0;
 }
 
+/* ------------------------------------------------------------ non-volatile memory words */
+
+static inline void sb_core_zero_(void *p, unsigned long n) {
+    unsigned char *raw = (unsigned char *)p;
+    unsigned long i;
+    for (i = 0; i < n; i++) raw[i] = 0;
+}
+
+
+/* The Python ECU's non-volatile memory as words (`EcuCore.dtc_snapshot()`, what
+ * `shockbench ecu` stores): the event memory's 223 words (version 1, 44 DTCs, ignition,
+ * then per DTC status, debounce counter, failed, healing and aging cycles), then the freeze
+ * frames' 1367 words (version 1, 44 DTCs, operation cycles since the clear, then per DTC
+ * the occurrence counter and two records, each a present flag and the 14 fields), as
+ * int64 words (a record's tick is a u32). A firmware may keep these words in its
+ * non-volatile memory (with its own CRC and atomic write) or the two structs. */
+#define SB_NVM_DTC_WORDS (3 + 5 * SB_N_DTC)
+#define SB_NVM_FF_RECORD_WORDS 15
+#define SB_NVM_FF_WORDS (3 + SB_N_DTC * (1 + 2 * SB_NVM_FF_RECORD_WORDS))
+#define SB_NVM_WORDS (SB_NVM_DTC_WORDS + SB_NVM_FF_WORDS)
+
+/* Load `n` words (SB_NVM_DTC_WORDS: an event memory stored before the freeze frames
+ * existed, or SB_NVM_WORDS) into the two structs, every value checked as the Python's
+ * restore checks it. Returns 0, or the (1-based) index of the first word refused, or -1 for
+ * a wrong length; on a refusal the structs are left as they were. */
+static inline long sb_nvm_load_words(const int64_t *w, long n, const sb_dtc_config_t *cfg,
+                                     sb_dtc_t *dtc, sb_ff_t *ff) {
+    sb_dtc_t d = *dtc;
+    sb_ff_t f;
+    long i, k, pos;
+    if (n != SB_NVM_DTC_WORDS && n != SB_NVM_WORDS) return -1;
+    if (w[0] != 1) return 1;
+    if (w[1] != SB_N_DTC) return 2;
+    if (w[2] != 0 && w[2] != 1) return 3;
+    for (i = 0; i < SB_N_DTC; i++) {
+        const sb_debounce_t *deb = &cfg->debounce[i / SB_DTC_CORNERS];
+        const int64_t *e = w + 3 + 5 * i;
+        if (e[0] < 0 || e[0] > 255) return 3 + 5 * i + 1;
+        if (e[1] < deb->pass_threshold || e[1] > deb->fail_threshold) return 3 + 5 * i + 2;
+        for (k = 2; k < 5; k++) if (e[k] < 0 || e[k] > 255) return 3 + 5 * i + k + 1;
+        d.status_u8[i] = (uint8_t)e[0];
+        d.debounce_s16[i] = (int16_t)e[1];
+        d.failed_cycles_u8[i] = (uint8_t)e[2];
+        d.healing_cycles_u8[i] = (uint8_t)e[3];
+        d.aging_cycles_u8[i] = (uint8_t)e[4];
+    }
+    d.ignition_on = (uint8_t)w[2];
+    sb_core_zero_(&f, sizeof f);
+    if (n == SB_NVM_WORDS) {
+        /* (lowest, highest) of each record field, RECORD_FIELDS order */
+        static const int64_t lim[14][2] = {
+            {0, 65535}, {0, UINT32_MAX}, {-1, 65535}, {0, 255}, {0, 65535}, {0, 255},
+            {0, 65535}, {0, 65535}, {0, 65535}, {0, 65535}, {0, 1}, {-32768, 32767},
+            {-32768, 32767}, {-2048, 2047}};
+        const int64_t *v = w + SB_NVM_DTC_WORDS;
+        long base = SB_NVM_DTC_WORDS;
+        if (v[0] != 1) return base + 1;
+        if (v[1] != SB_N_DTC) return base + 2;
+        if (v[2] < 0 || v[2] > 65535) return base + 3;
+        f.cycle_u16 = (uint16_t)v[2];
+        pos = 3;
+        for (i = 0; i < SB_N_DTC; i++) {
+            int present[2];
+            int64_t occ = v[pos];
+            if (occ < 0 || occ > 255) return base + pos + 1;
+            for (k = 0; k < 2; k++) {
+                const int64_t *r = v + pos + 1 + k * SB_NVM_FF_RECORD_WORDS;
+                sb_ff_record_t *rec = k == 0 ? &f.first[i] : &f.latest[i];
+                int j;
+                if (r[0] != 0 && r[0] != 1) return base + (r - v) + 1;
+                present[k] = (int)r[0];
+                if (!present[k]) continue;
+                for (j = 0; j < 14; j++) {
+                    if (r[1 + j] < lim[j][0] || r[1 + j] > lim[j][1]) return base + (r - v) + 2 + j;
+                }
+                rec->present = 1;
+                rec->cycle_u16 = (uint16_t)r[1];
+                rec->tick_u32 = (uint32_t)r[2];
+                rec->speed_q9_7 = (int32_t)r[3];
+                rec->state_u8 = (uint8_t)r[4];
+                rec->health_u16 = (uint16_t)r[5];
+                rec->confidence_u8 = (uint8_t)r[6];
+                rec->vrel_rms_u16 = (uint16_t)r[7];
+                rec->load_kg_u16 = (uint16_t)r[8];
+                rec->ride_load_kg_u16 = (uint16_t)r[9];
+                rec->near_stop_u16 = (uint16_t)r[10];
+                rec->ride_trusted_u8 = (uint8_t)r[11];
+                rec->body_q4_11 = (int16_t)r[12];
+                rec->wheel_q4_11 = (int16_t)r[13];
+                rec->ride_s12 = (int16_t)r[14];
+            }
+            if (present[0] != present[1] || present[0] != (occ != 0)) return base + pos + 1;
+            f.occurrences_u8[i] = (uint8_t)occ;
+            pos += 1 + 2 * SB_NVM_FF_RECORD_WORDS;
+        }
+    }
+    *dtc = d;
+    *ff = f;
+    return 0;
+}
+
+/* The words `EcuCore.dtc_snapshot()` gives for this event memory and these freeze frames
+ * (SB_NVM_WORDS of them). */
+static inline void sb_nvm_store_words(const sb_dtc_t *dtc, const sb_ff_t *ff, int64_t *w) {
+    long i, k, pos;
+    w[0] = 1;
+    w[1] = SB_N_DTC;
+    w[2] = dtc->ignition_on ? 1 : 0;
+    for (i = 0; i < SB_N_DTC; i++) {
+        int64_t *e = w + 3 + 5 * i;
+        e[0] = dtc->status_u8[i];
+        e[1] = dtc->debounce_s16[i];
+        e[2] = dtc->failed_cycles_u8[i];
+        e[3] = dtc->healing_cycles_u8[i];
+        e[4] = dtc->aging_cycles_u8[i];
+    }
+    w += SB_NVM_DTC_WORDS;
+    w[0] = 1;
+    w[1] = SB_N_DTC;
+    w[2] = ff->cycle_u16;
+    pos = 3;
+    for (i = 0; i < SB_N_DTC; i++) {
+        w[pos] = ff->occurrences_u8[i];
+        for (k = 0; k < 2; k++) {
+            const sb_ff_record_t *rec = k == 0 ? &ff->first[i] : &ff->latest[i];
+            int64_t *r = w + pos + 1 + k * SB_NVM_FF_RECORD_WORDS;
+            int j;
+            for (j = 0; j < SB_NVM_FF_RECORD_WORDS; j++) r[j] = 0;
+            if (!rec->present) continue;
+            r[0] = 1;
+            r[1] = rec->cycle_u16;
+            r[2] = rec->tick_u32;
+            r[3] = rec->speed_q9_7;
+            r[4] = rec->state_u8;
+            r[5] = rec->health_u16;
+            r[6] = rec->confidence_u8;
+            r[7] = rec->vrel_rms_u16;
+            r[8] = rec->load_kg_u16;
+            r[9] = rec->ride_load_kg_u16;
+            r[10] = rec->near_stop_u16;
+            r[11] = rec->ride_trusted_u8;
+            r[12] = rec->body_q4_11;
+            r[13] = rec->wheel_q4_11;
+            r[14] = rec->ride_s12;
+        }
+        pos += 1 + 2 * SB_NVM_FF_RECORD_WORDS;
+    }
+}
+
 /* ------------------------------------------------------------ the core */
 
 typedef struct {
@@ -336,12 +485,6 @@ typedef struct {
     sb_corner_status_t corners[SB_EST_CORNERS];
     uint8_t amber_lamp;
 } sb_core_t;
-
-static inline void sb_core_zero_(void *p, unsigned long n) {
-    unsigned char *raw = (unsigned char *)p;
-    unsigned long i;
-    for (i = 0; i < n; i++) raw[i] = 0;
-}
 
 /* A core with a fresh event memory (EcuCore(cal, fitted=...)); `fitted` 0: all four.
  * Returns sb_est_init's result (0, or negative for a calibration the C cannot run). */
@@ -380,6 +523,28 @@ static inline int sb_core_init_restored(sb_core_t *core, const shockbench_calibr
         sb_ff_start_operation_cycle(&core->ff);
     }
     return r;
+}
+
+/* A core on the words of a stored non-volatile memory (EcuCore(cal, dtc_snapshot=words)):
+ * the event memory's words alone restore with fresh freeze frames. Returns 0; or, for
+ * words that sb_nvm_load_words refuses, its result (> 0, or -1 for a wrong length), with
+ * the core started on a fresh memory (as `shockbench ecu` does, keeping the refused file
+ * aside); or -10 + sb_est_init's result (-11, -12) for a calibration the C cannot run.
+ * Not reentrant: the memory is assembled in static storage, off the stack. */
+static inline long sb_core_init_from_words(sb_core_t *core, const shockbench_calibration_t *cal,
+                                           const uint8_t *fitted, const int64_t *words,
+                                           long n) {
+    static sb_dtc_t memory;
+    static sb_ff_t frames;
+    long rc;
+    int r = sb_core_init(core, cal, fitted);
+    if (r != 0) return -10 + r;
+    memory = core->dtc;
+    frames = core->ff;
+    rc = sb_nvm_load_words(words, n, &core->dtc_cfg, &memory, &frames);
+    if (rc != 0) return rc;
+    return sb_core_init_restored(core, cal, fitted, &memory,
+                                 n == SB_NVM_WORDS ? &frames : 0);
 }
 
 static inline void sb_core_start_operation_cycle(sb_core_t *core) {

@@ -126,6 +126,20 @@ int main(void) {
             if (scanf("%d", &arg) != 1) return 2;
             sb_core_clear_dtcs(&core, arg);
             dump_core(&core);
+        } else if (cmd[0] == 'W') {
+            static int64_t words[SB_NVM_WORDS + 8];
+            long n, rc;
+            if (scanf("%ld", &n) != 1 || n < 0 || n > SB_NVM_WORDS + 8) return 2;
+            for (i = 0; i < n; i++) if (scanf("%" SCNd64, &words[i]) != 1) return 2;
+            rc = sb_core_init_from_words(&core, cal, fitted, words, n);
+            if (rc <= -10) return 3;
+            printf("load %s\n", rc == 0 ? "accepted" : "refused");
+            dump_core(&core);
+        } else if (cmd[0] == 'S') {
+            static int64_t words[SB_NVM_WORDS];
+            sb_nvm_store_words(&core.dtc, &core.ff, words);
+            for (i = 0; i < SB_NVM_WORDS; i++) put(words[i]);
+            printf("\n");
         } else if (cmd[0] == 'R') {
             sb_dtc_t memory = core.dtc;
             sb_ff_t frames = core.ff;
@@ -189,7 +203,9 @@ def driver(tmp_path_factory: pytest.TempPathFactory):
 def compare(driver, script: list, fitted: tuple[bool, ...] = (True,) * 4) -> EcuCore:
     """Run a script on both: rows of 21 ints (body, wheel, ok, speed, ride, fresh: one
     tick), or the commands "C" (start an operation cycle), ("X", index) (clear one DTC,
-    -1 all) and "R" (restart from the stored memory). Returns the final Python core."""
+    -1 all), "R" (restart from the stored memory), "S" (the memory's words, as
+    `EcuCore.dtc_snapshot`) and ("W", words) (restart from those words, or fresh where
+    they are refused). Returns the final Python core."""
     core = EcuCore(CAL, fitted=fitted)  # type: ignore[arg-type]
     lines = [" ".join(str(int(f)) for f in fitted)]
     expected: list[tuple[str, list[int]]] = []
@@ -199,11 +215,25 @@ def compare(driver, script: list, fitted: tuple[bool, ...] = (True,) * 4) -> Ecu
             core.start_operation_cycle()
             lines.append("C")
             expected.append(("cycle", python_core_dump(core)))
+        elif isinstance(item, str) and item == "S":
+            lines.append("S")
+            expected.append(("stored words", list(core.dtc_snapshot())))
+        elif isinstance(item, tuple) and item[0] == "W":
+            words = list(item[1])
+            lines.append(f"W {len(words)} " + " ".join(map(str, words)))
+            try:
+                core = EcuCore(CAL, dtc_snapshot=tuple(words), fitted=fitted)  # type: ignore[arg-type]
+                verdict = "accepted"
+            except ValueError:
+                core = EcuCore(CAL, fitted=fitted)  # type: ignore[arg-type]
+                verdict = "refused"
+            expected.append(("load", ["load", verdict]))
+            expected.append(("load state", python_core_dump(core)))
         elif isinstance(item, str) and item == "R":
             core = EcuCore(CAL, dtc_snapshot=core.dtc_snapshot(), fitted=fitted)  # type: ignore[arg-type]
             lines.append("R")
             expected.append(("restart", python_core_dump(core)))
-        elif isinstance(item, tuple):
+        elif isinstance(item, tuple) and item[0] == "X":
             core.clear_dtcs(None if item[1] < 0 else item[1])
             lines.append(f"X {item[1]}")
             expected.append((f"clear {item[1]}", python_core_dump(core)))
@@ -221,6 +251,9 @@ def compare(driver, script: list, fitted: tuple[bool, ...] = (True,) * 4) -> Ecu
     got = run_driver(driver, "\n".join(lines) + "\n")
     assert len(got) == len(expected)
     for (what, want), line in zip(expected, got, strict=True):
+        if what == "load":
+            assert line.split() == want, f"{what}: C {line!r}, Python {want}"
+            continue
         have = [int(x) for x in line.split()]
         if have != want:
             i = next((j for j, (a, b) in enumerate(zip(have, want, strict=False)) if a != b),
@@ -332,3 +365,57 @@ def test_a_campaign_drive_whose_first_estimates_read_above_one(driver) -> None:
                       rides[0], rides[1].astype(np.int64)]).tolist()
     core = compare(driver, [rows[0], "C", *rows[1:]])
     assert max(core.estimator.spread_uq15) > 32767 or max(core.estimator.h_ema_uq15) > 32767
+
+
+def test_the_stored_memory_words_are_the_pythons_and_bad_ones_are_refused(driver) -> None:
+    """`sb_nvm_store_words` writes what `EcuCore.dtc_snapshot` writes (after a confirmed,
+    frozen DTC), and `sb_nvm_load_words` accepts and refuses what `EcuCore(dtc_snapshot=)`
+    does: the memory itself, its event-memory part alone, and one damaged word at a time;
+    an accepted memory drives on the same in both."""
+    from ecu.core.dtc import SNAPSHOT_WORDS
+
+    sc = Scenario(road_class="C", speed_kph=80.0, duration_s=100.0, seed=4, model="full",
+                  sensor="mems", health=(0.6, 1.0, 0.9, 1.0), friction_n=40.0)
+    rows = _rows(plant_inputs(sc), 80 * 128)
+    part = EcuCore(CAL)
+    for k, r in enumerate(rows):
+        part.step(CoreInput(k + 1, tuple(r[0:4]), tuple(r[4:8]), (True,) * 4, r[12],
+                            tuple(r[13:17]), tuple(bool(x) for x in r[17:21])))
+    fl = dtc_index(DtcKind.DAMPER, 0)
+    assert part.dtc.status_u8[fl] & CDTC and part.freeze.first[fl] is not None
+    good = list(part.dtc_snapshot())
+    deb = part.dtc.config.kinds[DtcKind.DAMPER].debounce
+    ff0 = SNAPSHOT_WORDS + 3 + fl * 31  # the FL damper DTC's freeze-frame entry
+    bad = {
+        "short": good[:-1], "long": good + [0], "dtc version": [2, *good[1:]],
+        "ignition 2": good[:2] + [2] + good[3:],
+    }
+
+    def with_word(i: int, v: int) -> list[int]:
+        w = list(good)
+        w[i] = v
+        return w
+
+    bad.update({
+        "status 256": with_word(3, 256),
+        "debounce below the pass threshold": with_word(4, deb.pass_threshold - 1),
+        "debounce above the fail threshold": with_word(4, deb.fail_threshold + 1),
+        "aging -1": with_word(7, -1), "ff version": with_word(SNAPSHOT_WORDS, 9),
+        "ff cycles 65536": with_word(SNAPSHOT_WORDS + 2, 65536),
+        "occurrences 0 with records": with_word(ff0, 0),
+        "occurrences 256": with_word(ff0, 256), "present 2": with_word(ff0 + 1, 2),
+        "first record dropped": with_word(ff0 + 1, 0),
+        "tick 2**32": with_word(ff0 + 3, 1 << 32), "speed -2": with_word(ff0 + 4, -2),
+        "trusted 2": with_word(ff0 + 12, 2), "ride 2048": with_word(ff0 + 15, 2048),
+        "state 256": with_word(ff0 + 16 + 4, 256),
+    })
+    script: list = [*rows[:2000], "S"]
+    for words in bad.values():
+        script += [("W", words), *rows[:50]]
+    script += [("W", good), *rows[:400], "S", ("W", good[:SNAPSHOT_WORDS]), *rows[:400]]
+    core = compare(driver, script)
+    assert core.freeze.first[fl] is None  # the last memory had no freeze frames
+    for name, words in bad.items():  # every damaged memory is one the Python refuses
+        with pytest.raises(ValueError):
+            EcuCore(CAL, dtc_snapshot=tuple(words))
+            pytest.fail(f"the Python accepted the memory with {name}")
