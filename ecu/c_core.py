@@ -104,7 +104,11 @@ def build_library(calibration: Calibration) -> Path:
     lib = _cache_dir() / f"libshockbench_core_{digest.hexdigest()[:16]}.so"
     if lib.is_file():
         return lib
-    lib.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        lib.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise CCoreError(f"cannot create the C core's cache {lib.parent}: {err.strerror or err} "
+                         "(set XDG_CACHE_HOME to a writable directory)") from None
     with tempfile.TemporaryDirectory() as tmp:
         t = Path(tmp)
         (t / "shockbench_calibration.h").write_text(cal_h)
@@ -120,8 +124,11 @@ def build_library(calibration: Calibration) -> Path:
             raise CCoreError(f"building the C core with {cc} failed: "
                              f"{build.stderr.strip()[:600]}")
         partial = lib.with_suffix(f".{os.getpid()}.part")
-        shutil.copyfile(out, partial)
-        os.replace(partial, lib)
+        try:
+            shutil.copyfile(out, partial)
+            os.replace(partial, lib)
+        except OSError as err:
+            raise CCoreError(f"cannot write the C core to {lib}: {err.strerror or err}") from None
     return lib
 
 

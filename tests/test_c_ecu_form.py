@@ -108,3 +108,12 @@ def test_eval_and_replay_name_a_missing_compiler(tmp_path: Path, monkeypatch: py
     log.write_text("(0.000000) vcan0 100#0000000000000000\n")
     assert main(["replay", str(log), "--engine", "c"]) == 2
     assert "--engine c cannot replay this log: the C compiler" in capsys.readouterr().err
+
+
+def test_an_unwritable_cache_is_a_clear_error(tmp_path: Path,
+                                              monkeypatch: pytest.MonkeyPatch) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("not a directory")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(blocker))
+    with pytest.raises(CCoreError, match="cannot create the C core's cache"):
+        build_library(CAL)
