@@ -6,9 +6,10 @@
  * -fsanitize=undefined).
  *
  * Use: include stdint.h, the calibration header (`shockbench calibrate --c-header`), then
- * this header. sb_core_init once (a fresh event memory) or sb_core_init_restored (the
- * event memory and freeze frames read back from non-volatile memory: persisting the two
- * structs is the caller's), then sb_core_step once per 200 Hz tick, and
+ * this header. sb_core_init once (a fresh event memory), or sb_core_init_restored (the
+ * event memory and freeze frames read back as the two structs, unchecked: persisting them
+ * is the caller's), or sb_core_init_from_words (the words the Python ECU stores, checked
+ * value by value; sb_nvm_store_words writes them), then sb_core_step once per 200 Hz tick, and
  * sb_core_start_operation_cycle / sb_core_clear_dtcs where EcuCore's are called. No
  * allocation, no floating point, no division instruction; bounded work per tick.
  */
