@@ -1410,31 +1410,9 @@ class BatchEcu:
         step an operation cycle starts (as `EcuCore.start_operation_cycle`).
         `ride_height_s12` (T, 4) RIDE_HEIGHT raw values, used where `ride_fresh` (T, 4)
         bool is True (both None: no ride-height input)."""
-        body = _counts(body_q4_11, "body_q4_11")
-        wheel = _counts(wheel_q4_11, "wheel_q4_11")
+        body, wheel, ok, ride, fresh = check_inputs(body_q4_11, wheel_q4_11, sample_ok,
+                                                    ride_height_s12, ride_fresh)
         n = body.shape[0]
-        if wheel.shape[0] != n:
-            raise ValueError(f"wheel_q4_11 has {wheel.shape[0]} ticks, body_q4_11 {n}")
-        if sample_ok is None:
-            ok = np.ones((n, 4), dtype=np.bool_)
-        else:
-            ok = np.asarray(sample_ok)
-            if ok.shape != (n, 4) or ok.dtype != np.bool_:
-                raise ValueError(f"sample_ok must be a ({n}, 4) bool array, got {ok.shape} "
-                                 f"{ok.dtype}")
-        if (ride_height_s12 is None) != (ride_fresh is None):
-            raise ValueError("ride_height_s12 and ride_fresh go together")
-        if ride_height_s12 is None or ride_fresh is None:
-            ride = np.zeros((n, 4), dtype=np.int64)
-            fresh = np.zeros((n, 4), dtype=np.bool_)
-        else:
-            ride = _counts(ride_height_s12, "ride_height_s12")
-            fresh = np.asarray(ride_fresh)
-            if ride.shape[0] != n or fresh.shape != (n, 4) or fresh.dtype != np.bool_:
-                raise ValueError(f"ride_height_s12 and ride_fresh must be ({n}, 4) (int, "
-                                 f"bool), got {ride.shape}, {fresh.shape} {fresh.dtype}")
-            if ride.size and (ride.min() < -2048 or ride.max() > 2047):
-                raise ValueError("ride_height_s12 must hold 12-bit signed values")
         z4 = [np.zeros((n, 4), dtype=np.int64) for _ in range(5)]
         out = BatchOutput(z4[0], z4[1], z4[2], z4[3], z4[4],
                           np.zeros((n, N_DTC), dtype=np.int64), np.zeros(n, dtype=np.bool_))
@@ -1469,6 +1447,41 @@ class BatchEcu:
                        self.dcfg, self.chan, self.frm, o.state, o.health_q15,
                        o.confidence_halfpct, o.saturation_count, o.vrel_rms_q6_mmps,
                        o.dtc_status, o.amber_lamp)
+
+
+def check_inputs(body_q4_11: np.ndarray, wheel_q4_11: np.ndarray,
+                 sample_ok: np.ndarray | None, ride_height_s12: np.ndarray | None,
+                 ride_fresh: np.ndarray | None
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """A batch form's inputs checked, each error naming the argument: (body, wheel, ride)
+    as (T, 4) int64 counts, (ok, fresh) as (T, 4) bool; `sample_ok` None is all True, both
+    ride arguments None no ride-height input (zeros, never fresh)."""
+    body = _counts(body_q4_11, "body_q4_11")
+    wheel = _counts(wheel_q4_11, "wheel_q4_11")
+    n = body.shape[0]
+    if wheel.shape[0] != n:
+        raise ValueError(f"wheel_q4_11 has {wheel.shape[0]} ticks, body_q4_11 {n}")
+    if sample_ok is None:
+        ok = np.ones((n, 4), dtype=np.bool_)
+    else:
+        ok = np.asarray(sample_ok)
+        if ok.shape != (n, 4) or ok.dtype != np.bool_:
+            raise ValueError(f"sample_ok must be a ({n}, 4) bool array, got {ok.shape} "
+                             f"{ok.dtype}")
+    if (ride_height_s12 is None) != (ride_fresh is None):
+        raise ValueError("ride_height_s12 and ride_fresh go together")
+    if ride_height_s12 is None or ride_fresh is None:
+        ride = np.zeros((n, 4), dtype=np.int64)
+        fresh = np.zeros((n, 4), dtype=np.bool_)
+    else:
+        ride = _counts(ride_height_s12, "ride_height_s12")
+        fresh = np.asarray(ride_fresh)
+        if ride.shape[0] != n or fresh.shape != (n, 4) or fresh.dtype != np.bool_:
+            raise ValueError(f"ride_height_s12 and ride_fresh must be ({n}, 4) (int, "
+                             f"bool), got {ride.shape}, {fresh.shape} {fresh.dtype}")
+        if ride.size and (ride.min() < -2048 or ride.max() > 2047):
+            raise ValueError("ride_height_s12 must hold 12-bit signed values")
+    return body, wheel, ok, ride, fresh
 
 
 def _counts(a: np.ndarray, name: str) -> np.ndarray:

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ecu.batch import BatchOutput
+from ecu.batch import BatchOutput, check_inputs
 from ecu.calibration_c import calibration_to_c_header
 from ecu.core.calibration import Calibration
 from ecu.core.dtc import N_DTC
@@ -151,15 +151,6 @@ def _load(path: Path) -> ctypes.CDLL:
     return lib
 
 
-def _int16(a: np.ndarray, name: str, lo: int = -0x8000, hi: int = 0x7FFF) -> np.ndarray:
-    a = np.asarray(a)
-    if a.ndim != 2 or a.shape[1] != 4 or not np.issubdtype(a.dtype, np.integer):
-        raise ValueError(f"{name} must be a (T, 4) integer array, got {a.shape} {a.dtype}")
-    if a.size and (a.min() < lo or a.max() > hi):
-        raise ValueError(f"{name} must hold values in {lo}..{hi}")
-    return np.ascontiguousarray(a, dtype=np.int16)
-
-
 class CEcu:
     """A fresh C core (every corner fitted, fresh event memory, default DTC and monitor
     parameters), stepped block by block; `run` continues where the last call stopped."""
@@ -199,28 +190,14 @@ class CEcu:
             sample_ok: np.ndarray | None = None, cycle_start_after: tuple[int, ...] = (),
             ride_height_s12: np.ndarray | None = None, ride_fresh: np.ndarray | None = None,
             speed_q9_7: np.ndarray | None = None) -> BatchOutput:
-        """Step T ticks, as `BatchEcu.run` (the same arguments and output); `speed_q9_7`
+        """Step T ticks, as `BatchEcu.run` (the same arguments, checks and output); `speed_q9_7`
         (T,) the VEHICLE_SPEED raw each tick sees (-1 unknown, the default), which only
         the freeze frames keep."""
-        body = _int16(body_q4_11, "body_q4_11")
-        wheel = _int16(wheel_q4_11, "wheel_q4_11")
-        n = body.shape[0]
-        if wheel.shape[0] != n:
-            raise ValueError(f"wheel_q4_11 has {wheel.shape[0]} ticks, body_q4_11 {n}")
-        ok = np.ones((n, 4), np.uint8) if sample_ok is None else np.asarray(sample_ok)
-        if ok.shape != (n, 4) or ok.dtype not in (np.bool_, np.uint8):
-            raise ValueError(f"sample_ok must be a ({n}, 4) bool array, got {ok.shape} {ok.dtype}")
-        if (ride_height_s12 is None) != (ride_fresh is None):
-            raise ValueError("ride_height_s12 and ride_fresh go together")
-        if ride_height_s12 is None or ride_fresh is None:
-            ride = np.zeros((n, 4), np.int16)
-            fresh = np.zeros((n, 4), np.uint8)
-        else:
-            ride = _int16(ride_height_s12, "ride_height_s12", -2048, 2047)
-            fresh = np.asarray(ride_fresh)
-            if ride.shape[0] != n or fresh.shape != (n, 4) or fresh.dtype != np.bool_:
-                raise ValueError(f"ride_height_s12 and ride_fresh must be ({n}, 4) (int, "
-                                 f"bool), got {ride.shape}, {fresh.shape} {fresh.dtype}")
+        body64, wheel64, ok, ride64, fresh = check_inputs(body_q4_11, wheel_q4_11, sample_ok,
+                                                          ride_height_s12, ride_fresh)
+        n = body64.shape[0]
+        body, wheel, ride = (np.ascontiguousarray(x, dtype=np.int16)
+                             for x in (body64, wheel64, ride64))
         speed = (np.full(n, -1, np.int32) if speed_q9_7 is None
                  else np.ascontiguousarray(speed_q9_7, dtype=np.int32))
         if speed.shape != (n,):

@@ -66,11 +66,11 @@ def test_from_core_refuses_a_core_it_cannot_copy() -> None:
 def test_bad_inputs_are_named() -> None:
     ecu = CEcu(CAL)
     z = np.zeros((10, 4), np.int64)
-    with pytest.raises(ValueError, match="body_q4_11 must hold values"):
+    with pytest.raises(ValueError, match="body_q4_11 must hold int16 counts"):
         ecu.run(z + 40000, z)
     with pytest.raises(ValueError, match="wheel_q4_11 has 9 ticks"):
         ecu.run(z, z[:9])
-    with pytest.raises(ValueError, match="ride_height_s12 must hold values in -2048..2047"):
+    with pytest.raises(ValueError, match="ride_height_s12 must hold 12-bit signed values"):
         ecu.run(z, z, None, (), z + 3000, np.ones((10, 4), bool))
 
 
