@@ -22,6 +22,7 @@ from ecu.core.pipeline import CoreInput, EcuCore
 from plant.scenario import Scenario
 from tests.c_build import build_driver, needs_cc, run_driver
 from tests.c_estimator_dump import C_DUMP, python_dump
+from tests.estimator_drive import campaign_inputs
 from tests.test_c_estimator import plant_inputs
 
 pytestmark = needs_cc
@@ -348,21 +349,9 @@ def test_a_campaign_drive_whose_first_estimates_read_above_one(driver) -> None:
     spread of the estimates exceeds 32767 (an unsigned word). The C core once held it in an
     int16 and differed here from the Python, found by `shockbench eval --ecu c` on the full
     suite."""
-    import dataclasses
-
-    from plant.batch import run_batch
-    from tools.evaluation.campaign import ecu_view, select, suite_runs
-    from tools.evaluation.ecurun import ride_inputs
-
-    spec = dataclasses.replace(select(suite_runs("full"), ["full-099"])[0], duration_s=30.0)
-    view = ecu_view(spec, run_batch([spec.scenario()], workers=1)[0])
-    body = np.stack([view.body_raw[c] for c in view.corners], 1)
-    wheel = np.stack([view.wheel_raw[c] for c in view.corners], 1)
-    n = body.shape[0]
-    rides = ride_inputs(view, n)
-    assert rides is not None
-    rows = np.hstack([body, wheel, np.ones((n, 4), np.int64), np.full((n, 1), -1, np.int64),
-                      rides[0], rides[1].astype(np.int64)]).tolist()
+    x = campaign_inputs("full-099", 30.0)
+    assert x[:, 16:20].any()  # with its ride heights
+    rows = _rows(x, -1)
     core = compare(driver, [rows[0], "C", *rows[1:]])
     assert max(core.estimator.spread_uq15) > 32767 or max(core.estimator.h_ema_uq15) > 32767
 

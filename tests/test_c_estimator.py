@@ -19,7 +19,7 @@ from plant.scenario import Scenario
 from plant.sim import run
 from tests.c_build import build_driver, needs_cc, run_driver
 from tests.c_estimator_dump import C_DUMP, python_dump
-from tools.evaluation.ecurun import ride_inputs
+from tests.estimator_drive import ecu_inputs
 
 pytestmark = needs_cc
 
@@ -103,15 +103,7 @@ def compare(driver, inputs: np.ndarray, trusted: np.ndarray,
 
 def plant_inputs(sc: Scenario) -> np.ndarray:
     """The ECU's input of a plant run (ride heights where the car has them), (n, 20)."""
-    r = run(sc)
-    body = np.stack([r.body_raw[c] for c in r.corners], 1)
-    wheel = np.stack([r.wheel_raw[c] for c in r.corners], 1)
-    n = body.shape[0]
-    rides = ride_inputs(r, n)
-    ride, fresh = (np.zeros((n, 4), np.int64), np.zeros((n, 4), bool)) if rides is None \
-        else (np.asarray(rides[0]), np.asarray(rides[1]))
-    return np.hstack([body, wheel, np.ones((n, 4), np.int64), ride,
-                      fresh.astype(np.int64)]).astype(np.int64)
+    return ecu_inputs(run(sc))
 
 
 def test_worn_and_healthy_dampers_on_a_class_c_drive(driver) -> None:

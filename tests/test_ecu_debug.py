@@ -131,25 +131,17 @@ def test_a_campaign_drive_through_the_debug_core() -> None:
     """30 s of campaign run full-099 (class B, ride heights) through the debug EcuCore: the
     first estimates read above 1.0 (h_ema_uq15 > 32767, an unsigned Q1.15 word), past the
     solves, load estimates and verdicts; every stored value fits its declared word."""
-    import dataclasses
-
     from ecu.calibration_io import load_calibration
     from ecu.core.pipeline import CoreInput, EcuCore
-    from plant.batch import run_batch
-    from tools.evaluation.campaign import ecu_view, select, suite_runs
-    from tools.evaluation.ecurun import ride_inputs
+    from tests.estimator_drive import campaign_inputs
 
-    spec = dataclasses.replace(select(suite_runs("full"), ["full-099"])[0], duration_s=30.0)
-    view = ecu_view(spec, run_batch([spec.scenario()], workers=1)[0])
-    body = np.stack([view.body_raw[c] for c in view.corners], 1).tolist()
-    wheel = np.stack([view.wheel_raw[c] for c in view.corners], 1).tolist()
-    rides = ride_inputs(view, len(body))
-    assert rides is not None
-    ride, fresh = rides[0].tolist(), rides[1].tolist()
+    x = campaign_inputs("full-099", 30.0)
+    assert x[:, 16:20].any()  # with its ride heights
+    rows = x.tolist()
     core = DebugCore(EcuCore(load_calibration()))
     peak = 0
-    for k in range(len(body)):
-        core.step(CoreInput(k, tuple(body[k]), tuple(wheel[k]), (True,) * 4, -1,
-                            tuple(ride[k]), tuple(bool(x) for x in fresh[k])))
+    for k, r in enumerate(rows):
+        core.step(CoreInput(k, tuple(r[0:4]), tuple(r[4:8]), (True,) * 4, -1,
+                            tuple(r[12:16]), tuple(bool(v) for v in r[16:20])))
         peak = max(peak, *core.estimator.h_ema_uq15)
     assert peak > 32767 and min(core.estimator.n_est) > 10
