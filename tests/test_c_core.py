@@ -201,6 +201,21 @@ def driver(tmp_path_factory: pytest.TempPathFactory):
     return build_driver(DRIVER.replace("@C_DUMP@", C_DUMP), tmp, "core_driver", include=tmp)
 
 
+def core_input(tick: int, r: list[int]) -> CoreInput:
+    """A script row (body, wheel, ok, speed, ride, fresh: 21 ints) as EcuCore's input."""
+    return CoreInput(tick, tuple(r[0:4]), tuple(r[4:8]),  # type: ignore[arg-type]
+                     tuple(bool(x) for x in r[8:12]), r[12],  # type: ignore[arg-type]
+                     tuple(r[13:17]), tuple(bool(x) for x in r[17:21]))  # type: ignore[arg-type]
+
+
+def python_core(rows: list[list[int]]) -> EcuCore:
+    """A fresh Python core after the script rows `rows` (no commands)."""
+    core = EcuCore(CAL)
+    for k, r in enumerate(rows):
+        core.step(core_input(k + 1, r))
+    return core
+
+
 def compare(driver, script: list, fitted: tuple[bool, ...] = (True,) * 4) -> EcuCore:
     """Run a script on both: rows of 21 ints (body, wheel, ok, speed, ride, fresh: one
     tick), or the commands "C" (start an operation cycle), ("X", index) (clear one DTC,
@@ -241,9 +256,7 @@ def compare(driver, script: list, fitted: tuple[bool, ...] = (True,) * 4) -> Ecu
         else:
             r = [int(x) for x in item]
             tick += 1
-            out = core.step(CoreInput(tick, tuple(r[0:4]), tuple(r[4:8]),  # type: ignore[arg-type]
-                                      tuple(bool(x) for x in r[8:12]), r[12],  # type: ignore[arg-type]
-                                      tuple(r[13:17]), tuple(bool(x) for x in r[17:21])))  # type: ignore[arg-type]
+            out = core.step(core_input(tick, r))
             dump = tick % DUMP_TICKS == 0
             lines.append(("D " if dump else "T ") + " ".join(map(str, r)))
             expected.append((f"tick {tick} outputs", _outputs(out)))
@@ -280,10 +293,7 @@ def test_a_worn_damper_is_confirmed_frozen_cleared_and_survives_a_restart(driver
     core = compare(driver, script)
     assert core.freeze.cycle_u16 == 0  # the clear of every DTC restarted the count
     # before the clears the FL damper was confirmed with a freeze frame: run that part alone
-    part = EcuCore(CAL)
-    for k, r in enumerate(rows[:20000]):
-        part.step(CoreInput(k + 1, tuple(r[0:4]), tuple(r[4:8]), (True,) * 4, r[12],
-                            tuple(r[13:17]), tuple(bool(x) for x in r[17:21])))
+    part = python_core(rows[:20000])
     assert part.dtc.status_u8[fl] & CDTC and part.freeze.first[fl] is not None
     assert part.freeze.first[fl].state_u8 == WORN
 
@@ -366,10 +376,7 @@ def test_the_stored_memory_words_are_the_pythons_and_bad_ones_are_refused(driver
     sc = Scenario(road_class="C", speed_kph=80.0, duration_s=100.0, seed=4, model="full",
                   sensor="mems", health=(0.6, 1.0, 0.9, 1.0), friction_n=40.0)
     rows = _rows(plant_inputs(sc), 80 * 128)
-    part = EcuCore(CAL)
-    for k, r in enumerate(rows):
-        part.step(CoreInput(k + 1, tuple(r[0:4]), tuple(r[4:8]), (True,) * 4, r[12],
-                            tuple(r[13:17]), tuple(bool(x) for x in r[17:21])))
+    part = python_core(rows)
     fl = dtc_index(DtcKind.DAMPER, 0)
     assert part.dtc.status_u8[fl] & CDTC and part.freeze.first[fl] is not None
     good = list(part.dtc_snapshot())
