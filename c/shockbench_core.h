@@ -183,9 +183,8 @@ typedef struct {
 } sb_ride_mon_t;
 
 static inline void sb_ride_init(sb_ride_mon_t *m) {
-    unsigned char *raw = (unsigned char *)m;
     int i;
-    for (i = 0; i < (int)sizeof *m; i++) raw[i] = 0;
+    sb_zero_bytes(m, sizeof *m);
     for (i = 0; i < SB_EST_CORNERS; i++) m->age_u8[i] = 255;
 }
 
@@ -312,12 +311,6 @@ static inline void sb_ff_clear(sb_ff_t *f, int index) {
 
 /* ------------------------------------------------------------ non-volatile memory words */
 
-static inline void sb_core_zero_(void *p, unsigned long n) {
-    unsigned char *raw = (unsigned char *)p;
-    unsigned long i;
-    for (i = 0; i < n; i++) raw[i] = 0;
-}
-
 
 /* The Python ECU's non-volatile memory as words (`EcuCore.dtc_snapshot()`, what
  * `shockbench ecu` stores): the event memory's 223 words (version 1, 44 DTCs, ignition,
@@ -357,7 +350,7 @@ static inline long sb_nvm_load_words(const int64_t *w, long n, const sb_dtc_conf
         d.aging_cycles_u8[i] = (uint8_t)e[4];
     }
     d.ignition_on = (uint8_t)w[2];
-    sb_core_zero_(&f, sizeof f);
+    sb_zero_bytes(&f, sizeof f);
     if (n == SB_NVM_WORDS) {
         /* (lowest, highest) of each record field, RECORD_FIELDS order */
         static const int64_t lim[14][2] = {
@@ -492,7 +485,7 @@ typedef struct {
 static inline int sb_core_init(sb_core_t *core, const shockbench_calibration_t *cal,
                                const uint8_t *fitted) {
     int c, r;
-    sb_core_zero_(core, sizeof *core);
+    sb_zero_bytes(core, sizeof *core);
     core->cal = cal;
     sb_dtc_default_config(&core->dtc_cfg);
     core->plaus_params = sb_plaus_default_params();
@@ -567,10 +560,6 @@ static inline int sb_core_sensor_failing(const sb_core_t *core, int c) {
     return 0;
 }
 
-static inline uint32_t sb_core_usat_(int64_t x, int bits) {
-    return (uint32_t)sb_usat(x, bits, 0);
-}
-
 static inline void sb_core_freeze_(sb_core_t *core, int index, const int16_t *body_in,
                                    const int16_t *wheel_in, int32_t speed_q9_7,
                                    const int16_t *ride_s12) {
@@ -582,14 +571,14 @@ static inline void sb_core_freeze_(sb_core_t *core, int index, const int16_t *bo
     r.cycle_u16 = f->cycle_u16;
     r.tick_u32 = f->tick_u32;
     r.speed_q9_7 = speed_q9_7 >= 0 && speed_q9_7 <= 0xFFFF ? speed_q9_7 : -1;
-    r.state_u8 = (uint8_t)sb_core_usat_(s->state, 8);
-    r.health_u16 = (uint16_t)sb_core_usat_(s->health_q15, 16);
-    r.confidence_u8 = (uint8_t)sb_core_usat_(s->confidence_halfpct, 8);
-    r.vrel_rms_u16 = (uint16_t)sb_core_usat_(s->vrel_rms_q6_mmps, 16);
-    r.load_kg_u16 = (uint16_t)sb_core_usat_(core->est.ms_est_kg[c], 16);
-    r.ride_load_kg_u16 = (uint16_t)sb_core_usat_(sb_est_ride_load_kg(&core->est, core->cal, c),
-                                                 16);
-    r.near_stop_u16 = (uint16_t)sb_core_usat_(core->est.stop_frac_q15[c], 16);
+    r.state_u8 = (uint8_t)sb_usat(s->state, 8, 0);
+    r.health_u16 = (uint16_t)sb_usat(s->health_q15, 16, 0);
+    r.confidence_u8 = (uint8_t)sb_usat(s->confidence_halfpct, 8, 0);
+    r.vrel_rms_u16 = (uint16_t)sb_usat(s->vrel_rms_q6_mmps, 16, 0);
+    r.load_kg_u16 = (uint16_t)sb_usat(core->est.ms_est_kg[c], 16, 0);
+    r.ride_load_kg_u16 =
+        (uint16_t)sb_usat(sb_est_ride_load_kg(&core->est, core->cal, c), 16, 0);
+    r.near_stop_u16 = (uint16_t)sb_usat(core->est.stop_frac_q15[c], 16, 0);
     r.ride_trusted_u8 = core->est.ride_trusted[c] ? 1 : 0;
     r.body_q4_11 = body_in[c];
     r.wheel_q4_11 = wheel_in[c];

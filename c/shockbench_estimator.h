@@ -110,6 +110,13 @@ typedef struct {
 
 /* ------------------------------------------------------------------ helpers */
 
+/* Zero n bytes at p (a struct's reset, as a firmware's init clears its RAM). */
+static inline void sb_zero_bytes(void *p, unsigned long n) {
+    unsigned char *raw = (unsigned char *)p;
+    unsigned long i;
+    for (i = 0; i < n; i++) raw[i] = 0;
+}
+
 /* x * 2^n for 0 <= n <= 62 where the product fits (a left shift of a negative value is
  * undefined in C; the Python's << is this product). */
 static inline int64_t sb_est_shl(int64_t x, int n) {
@@ -153,12 +160,6 @@ static inline int32_t sb_est_bush(int32_t *st, int32_t x, const shockbench_calib
 }
 
 /* linsolve.ratio_q16: num / den * 2^exp2 in Q16, int32 (saturated, counted). */
-static inline int64_t sb_est_clip32(int64_t x, uint8_t *sat) {
-    if (x > INT32_MAX) { sb_hit(sat); return INT32_MAX; }
-    if (x < INT32_MIN) { sb_hit(sat); return INT32_MIN; }
-    return x;
-}
-
 static inline int64_t sb_ratio_q16(int64_t num, int64_t den, int exp2, uint8_t *sat) {
     const int64_t lim = INT64_C(1) << 30;
     int s = 0, fb;
@@ -175,10 +176,10 @@ static inline int64_t sb_ratio_q16(int64_t num, int64_t den, int exp2, uint8_t *
     if (fb >= 0 && fb <= 30) return sb_div_sat((int32_t)n32, (int32_t)d32, fb, 32, sat);
     if (fb > 30) {
         q = sb_div_sat((int32_t)n32, (int32_t)d32, 30, 32, sat);
-        return sb_est_clip32(sb_shift_signed(q, 30 - fb, sat), sat);
+        return sb_ssat(sb_shift_signed(q, 30 - fb, sat), 32, sat);
     }
     q = sb_div_sat((int32_t)n32, (int32_t)d32, 0, 32, sat);
-    return sb_est_clip32(sb_shift_signed(q, -fb, sat), sat);
+    return sb_ssat(sb_shift_signed(q, -fb, sat), 32, sat);
 }
 
 /* h * load / ms (Q15 factor, rounded) when 0 < ms < load, saturated to u16. */
@@ -344,7 +345,6 @@ static inline int sb_est_init(sb_est_t *e, const shockbench_calibration_t *cal,
                               const uint8_t *fitted) {
     uint64_t coeff_sum = 0;
     int i, c, ax;
-    unsigned char *raw = (unsigned char *)e;
     for (i = 0; i < 5; i++) {
         int64_t w = cal->lp_stage_q31[i];
         coeff_sum += (uint64_t)(w < 0 ? -w : w);
@@ -358,7 +358,7 @@ static inline int sb_est_init(sb_est_t *e, const shockbench_calibration_t *cal,
         int64_t r1 = sb_est_remainder(cal, INT32_MAX), r2 = sb_est_remainder(cal, INT32_MIN);
         if (r1 > INT32_MAX || r1 < INT32_MIN || r2 > INT32_MAX || r2 < INT32_MIN) return -2;
     }
-    for (i = 0; i < (int)sizeof *e; i++) raw[i] = 0;
+    sb_zero_bytes(e, sizeof *e);
     for (c = 0; c < SB_EST_CORNERS; c++) {
         e->fitted[c] = fitted ? (fitted[c] != 0) : 1;
         e->spread_uq15[c] = INT16_MAX; /* Q15_MAX, as the Python starts it */
