@@ -17,7 +17,7 @@ demo: venv
 	$(BIN)/shockbench bench
 
 test: venv
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n auto --maxprocesses 4
 
 clean:
 	rm -rf $(VENV)
