@@ -321,6 +321,20 @@ static inline int sb_dtc_take_tf_rises(sb_dtc_t *m, int out[SB_N_DTC]) {
 }
 
 /* Any DTC requesting the warning indicator (the amber lamp). */
+/* The 3-byte ISO 14229-1 DTC of table entry `index` (ecu.core.dtc.dtc_code): the SAE J2012
+ * code C1A<group><corner> << 8 | the failure-type byte of its kind (docs/dtc.md). */
+static const uint8_t SB_DTC_KIND_GROUP[SB_DTC_KINDS] = {0x0, 0x1, 0x1, 0x2, 0x2, 0x2, 0x3, 0x3,
+                                                        0x3, 0x4, 0x5};
+static const uint8_t SB_DTC_KIND_FTB[SB_DTC_KINDS] = {0x92, 0x87, 0x83, 0x2A, 0x22, 0x28, 0x2A,
+                                                      0x22, 0x28, 0x64, 0x64};
+#define SB_DTC_C1A00 0x5A00u /* 'C' = 01, '1' = 01, 'A' = 1010, '0', '0' (J2012 bit layout) */
+
+static inline uint32_t sb_dtc_code(int index) {
+    unsigned kind = (unsigned)index >> 2, corner = (unsigned)index & 3u; /* 4 corners */
+    uint32_t code = SB_DTC_C1A00 + ((uint32_t)SB_DTC_KIND_GROUP[kind] << 4) + corner;
+    return (code << 8) | SB_DTC_KIND_FTB[kind];
+}
+
 static inline int sb_dtc_amber_lamp(const sb_dtc_t *m) {
     int i;
     for (i = 0; i < SB_N_DTC; i++) {

@@ -68,3 +68,49 @@ def test_the_core_builds_for_a_32_bit_target(tmp_path: Path) -> None:
                                   or "not supported" in probe.stderr):
         pytest.skip(f"this compiler has no 32-bit target: {probe.stderr.strip()[:200]}")
     assert probe.returncode == 0, probe.stderr
+
+
+NODE_UNIT = r"""
+#include <stdint.h>
+#include "shockbench_calibration.h"
+#include "shockbench.h"
+#include "shockbench_e2e_ids.h"
+#include "shockbench_node.h"
+
+static sb_core_t core;
+static sb_node_t node;
+
+void can_transmit(void *ctx, const sb_frame_t *frame);
+
+int ecu_init(void) {
+    int rc = sb_core_init(&core, &SHOCKBENCH_CALIBRATION, 0);
+    sb_node_init(&node, &core, can_transmit, 0, 0);
+    return rc;
+}
+
+void ecu_on_frame(const sb_frame_t *frame) { sb_node_on_frame(&node, frame); }
+void ecu_on_idle(void) { sb_node_on_idle(&node); }
+void ecu_clear(int index) { sb_node_clear_dtcs(&node, index); }
+void ecu_stop(void) { sb_node_finish(&node); }
+"""
+
+
+@pytest.mark.parametrize("target", [[], ["-m32"]], ids=["native", "m32"])
+def test_the_node_builds_freestanding_with_firmware_warnings(tmp_path: Path,
+                                                             target: list[str]) -> None:
+    """c/shockbench_node.h with the code `shockbench dbc --c-source` writes (its header
+    only: the generated .c uses memset from the C library)."""
+    from dbc.c_source import write_c_sources
+
+    assert CC is not None
+    write_c_sources(tmp_path)
+    (tmp_path / "shockbench_calibration.h").write_text(calibration_to_c_header(load_calibration()))
+    src = tmp_path / "node_unit.c"
+    src.write_text(NODE_UNIT)
+    build = subprocess.run([CC, *FLAGS, *target, "-I", str(REPO / "c"), "-I", str(tmp_path),
+                            "-c", str(src), "-o", str(tmp_path / "node_unit.o")],
+                           capture_output=True, text=True)
+    if target and build.returncode != 0 and ("-m32" in build.stderr
+                                             or "unrecognized" in build.stderr):
+        pytest.skip(f"this compiler has no 32-bit target: {build.stderr.strip()[:200]}")
+    assert build.returncode == 0, build.stderr

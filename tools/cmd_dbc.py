@@ -1,9 +1,11 @@
-"""`shockbench dbc`: the CAN matrix, and with --stats its worst-case bus load."""
+"""`shockbench dbc`: the CAN matrix, with --stats its worst-case bus load, with --c-source the
+C code of a firmware's receive and transmit path."""
 
 from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 from typing import Any
 
 from dbc import DBC_PATH, busload, load_database
@@ -23,6 +25,11 @@ def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
     )
     parser.add_argument("--stats", action="store_true", help="print the worst-case bus load")
     parser.add_argument("--json", action="store_true", help="machine-readable output")
+    parser.add_argument(
+        "--c-source", type=Path, default=None, metavar="DIR",
+        help="write cantools' generated pack/unpack code (shockbench.h, shockbench.c) and the "
+        "E2E data IDs (shockbench_e2e_ids.h) into DIR, for c/shockbench_node.h",
+    )
     parser.add_argument(
         "--dtc-total", type=int, default=None, metavar="N",
         help="DTC_REPORT frames per burst (default: the ECU's DTC table, else 16)",
@@ -50,7 +57,23 @@ def _matrix() -> list[dict[str, Any]]:
     return rows
 
 
+def _write_c_source(out_dir: Path) -> int:
+    from dbc.c_source import write_c_sources
+
+    if out_dir.exists() and not out_dir.is_dir():
+        raise CliError(f"--c-source {out_dir}: not a directory")
+    try:
+        paths = write_c_sources(out_dir)
+    except OSError as err:
+        raise CliError(f"--c-source {out_dir}: {err.strerror or err}") from None
+    for path in paths:
+        print(path)
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
+    if args.c_source is not None:
+        return _write_c_source(args.c_source)
     if args.dtc_total is not None and not 0 <= args.dtc_total <= 255:
         raise CliError(f"--dtc-total {args.dtc_total} out of range 0..255 (DTC_TOTAL is 8 bits)")
     if not args.stats:
