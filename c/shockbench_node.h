@@ -170,48 +170,32 @@ static inline void sb_node_send_(sb_node_t *n, uint32_t id, uint8_t *data, int l
     n->frames_out++;
 }
 
-#define SB_NODE_STATUS_FIELDS_(msg, s)                                                   \
-    do {                                                                               \
-        (msg).crc = 0; (msg).counter = 0;                                              \
-        (msg).state = (uint8_t)((s)->state > 15 ? 15 : (s)->state);                    \
-        (msg).health = (s)->health_q15;                                                \
-        (msg).confidence = (s)->confidence_halfpct;                                    \
-        (msg).saturation_count = (s)->saturation_count;                                \
-        (msg).vrel_rms = (s)->vrel_rms_q6_mmps;                                        \
+/* DAMPER_STATUS_<C> of corner status `s` (raw ints, STATE saturated to its 4 bits), packed by
+ * cantools' function of that message. */
+#define SB_NODE_DAMPER_STATUS_(lower, upper, c, s)                                         \
+    do {                                                                                  \
+        struct shockbench_damper_status_##lower##_t m;                                    \
+        uint8_t data[8];                                                                  \
+        m.crc = 0;                                                                        \
+        m.counter = 0;                                                                    \
+        m.state = (uint8_t)((s)->state > 15 ? 15 : (s)->state);                           \
+        m.health = (s)->health_q15;                                                       \
+        m.confidence = (s)->confidence_halfpct;                                           \
+        m.saturation_count = (s)->saturation_count;                                       \
+        m.vrel_rms = (s)->vrel_rms_q6_mmps;                                               \
+        shockbench_damper_status_##lower##_pack(data, &m, sizeof data);                   \
+        sb_node_send_(n, SHOCKBENCH_DAMPER_STATUS_##upper##_FRAME_ID, data,               \
+                      SHOCKBENCH_DAMPER_STATUS_##upper##_LENGTH, (c),                     \
+                      SB_E2E_DATA_ID_DAMPER_STATUS_##upper);                              \
     } while (0)
 
 static inline void sb_node_send_damper_status_(sb_node_t *n) {
-    uint8_t data[8];
-    int c;
-    for (c = 0; c < SB_EST_CORNERS; c++) {
-        const sb_corner_status_t *s = &n->core->corners[c];
-        if (!n->core->fitted[c]) continue; /* a corner coded as not fitted has none */
-        if (c == 0) {
-            struct shockbench_damper_status_fl_t m;
-            SB_NODE_STATUS_FIELDS_(m, s);
-            shockbench_damper_status_fl_pack(data, &m, sizeof data);
-            sb_node_send_(n, SHOCKBENCH_DAMPER_STATUS_FL_FRAME_ID, data,
-                          SHOCKBENCH_DAMPER_STATUS_FL_LENGTH, c, SB_E2E_DATA_ID_DAMPER_STATUS_FL);
-        } else if (c == 1) {
-            struct shockbench_damper_status_fr_t m;
-            SB_NODE_STATUS_FIELDS_(m, s);
-            shockbench_damper_status_fr_pack(data, &m, sizeof data);
-            sb_node_send_(n, SHOCKBENCH_DAMPER_STATUS_FR_FRAME_ID, data,
-                          SHOCKBENCH_DAMPER_STATUS_FR_LENGTH, c, SB_E2E_DATA_ID_DAMPER_STATUS_FR);
-        } else if (c == 2) {
-            struct shockbench_damper_status_rl_t m;
-            SB_NODE_STATUS_FIELDS_(m, s);
-            shockbench_damper_status_rl_pack(data, &m, sizeof data);
-            sb_node_send_(n, SHOCKBENCH_DAMPER_STATUS_RL_FRAME_ID, data,
-                          SHOCKBENCH_DAMPER_STATUS_RL_LENGTH, c, SB_E2E_DATA_ID_DAMPER_STATUS_RL);
-        } else {
-            struct shockbench_damper_status_rr_t m;
-            SB_NODE_STATUS_FIELDS_(m, s);
-            shockbench_damper_status_rr_pack(data, &m, sizeof data);
-            sb_node_send_(n, SHOCKBENCH_DAMPER_STATUS_RR_FRAME_ID, data,
-                          SHOCKBENCH_DAMPER_STATUS_RR_LENGTH, c, SB_E2E_DATA_ID_DAMPER_STATUS_RR);
-        }
-    }
+    const sb_corner_status_t *s = n->core->corners;
+    const uint8_t *fitted = n->core->fitted; /* a corner coded as not fitted has none */
+    if (fitted[0]) SB_NODE_DAMPER_STATUS_(fl, FL, 0, &s[0]);
+    if (fitted[1]) SB_NODE_DAMPER_STATUS_(fr, FR, 1, &s[1]);
+    if (fitted[2]) SB_NODE_DAMPER_STATUS_(rl, RL, 2, &s[2]);
+    if (fitted[3]) SB_NODE_DAMPER_STATUS_(rr, RR, 3, &s[3]);
 }
 
 /* DTC_REPORT of every DTC (before 0) or of those whose status differs from before[]. */
