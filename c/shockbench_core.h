@@ -338,7 +338,7 @@ static inline long sb_nvm_load_words(const int64_t *w, long n, const sb_dtc_conf
     if (w[1] != SB_N_DTC) return 2;
     if (w[2] != 0 && w[2] != 1) return 3;
     for (i = 0; i < SB_N_DTC; i++) {
-        const sb_debounce_t *deb = &cfg->debounce[i / SB_DTC_CORNERS];
+        const sb_debounce_t *deb = &cfg->debounce[SB_DTC_KIND_OF(i)];
         const int64_t *e = w + 3 + 5 * i;
         if (e[0] < 0 || e[0] > 255) return 3 + 5 * i + 1;
         if (e[1] < deb->pass_threshold || e[1] > deb->fail_threshold) return 3 + 5 * i + 2;
@@ -563,7 +563,7 @@ static inline int sb_core_sensor_failing(const sb_core_t *core, int c) {
 static inline void sb_core_freeze_(sb_core_t *core, int index, const int16_t *body_in,
                                    const int16_t *wheel_in, int32_t speed_q9_7,
                                    const int16_t *ride_s12) {
-    int c = index % SB_DTC_CORNERS;
+    int c = (int)SB_DTC_CORNER_OF(index);
     const sb_corner_status_t *s = &core->corners[c];
     sb_ff_t *f = &core->ff;
     sb_ff_record_t r;
@@ -631,7 +631,7 @@ static inline void sb_core_step(sb_core_t *core, const int16_t *body_in, const i
         fresh[c] = (uint8_t)(fresh[c] && core->ride.verdict_u8[c] != SB_RIDE_FAILED);
     }
     sb_est_step(est, cal, body, wheel, est_ok, ride_s12, fresh);
-    if (est->ticks % (uint32_t)cal->solve_period_ticks == 0) {
+    if (SB_CAL_IS_MULTIPLE(est->ticks, cal, solve_period_ticks)) {
         for (c = 0; c < SB_EST_CORNERS; c++) {
             if (!core->fitted[c]) continue;
             if (est->state[c] == SB_WORN) damper[c] = SB_PREFAILED;

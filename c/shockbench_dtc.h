@@ -18,6 +18,10 @@
 #define SB_DTC_CORNERS 4
 #define SB_DTC_KINDS 11
 #define SB_N_DTC (SB_DTC_KINDS * SB_DTC_CORNERS)
+/* kind and corner of DTC index i (>= 0), by shift and mask: 4 corners */
+#define SB_DTC_KIND_OF(i) ((unsigned)(i) >> 2)
+#define SB_DTC_CORNER_OF(i) ((unsigned)(i) & 3u)
+typedef char sb_dtc_four_corners[SB_DTC_CORNERS == 4 ? 1 : -1];
 #define SB_N_SENSOR_KINDS 8 /* kinds 1..8: frame lost, E2E, body and wheel stuck, saturated,
                              level */
 #define SB_KIND_DAMPER 0
@@ -122,7 +126,7 @@ static inline void sb_dtc_end_cycle_(sb_dtc_t *m, const sb_dtc_config_t *cfg) {
     int i;
     for (i = 0; i < SB_N_DTC; i++) {
         unsigned st = m->status_u8[i];
-        const sb_cycles_t *cyc = &cfg->cycles[i / SB_DTC_CORNERS];
+        const sb_cycles_t *cyc = &cfg->cycles[SB_DTC_KIND_OF(i)];
         if (st & SB_TFTOC) {
             m->healing_cycles_u8[i] = 0;
             m->aging_cycles_u8[i] = 0;
@@ -211,7 +215,7 @@ static inline int sb_dtc_damper_enabled(const sb_dtc_t *m, const sb_dtc_config_t
 
 static inline void sb_dtc_qualified_failed_(sb_dtc_t *m, const sb_dtc_config_t *cfg, int i) {
     unsigned st = m->status_u8[i];
-    const sb_cycles_t *cyc = &cfg->cycles[i / SB_DTC_CORNERS];
+    const sb_cycles_t *cyc = &cfg->cycles[SB_DTC_KIND_OF(i)];
     if (!(st & SB_TFTOC)) m->failed_cycles_u8[i] = sb_inc_u8(m->failed_cycles_u8[i]);
     if (!(st & SB_TF) && !m->tf_rose[i]) {
         m->tf_rose[i] = 1;
@@ -231,7 +235,7 @@ static inline void sb_dtc_qualified_failed_(sb_dtc_t *m, const sb_dtc_config_t *
  * outside enum sb_report (nothing changes), else 0. */
 static inline int sb_dtc_report(sb_dtc_t *m, const sb_dtc_config_t *cfg, int index,
                                 int result) {
-    const sb_debounce_t *deb = &cfg->debounce[index / SB_DTC_CORNERS];
+    const sb_debounce_t *deb = &cfg->debounce[SB_DTC_KIND_OF(index)];
     int32_t cnt = m->debounce_s16[index]; /* frozen: not complete, ignition off, setting off */
     if (result == SB_NOT_COMPLETE || !m->ignition_on || !m->dtc_setting_on) return 0;
     if ((result == SB_PASSED || result == SB_PREPASSED) && cnt == deb->pass_threshold &&
@@ -330,7 +334,7 @@ static const uint8_t SB_DTC_KIND_FTB[SB_DTC_KINDS] = {0x92, 0x87, 0x83, 0x2A, 0x
 #define SB_DTC_C1A00 0x5A00u /* 'C' = 01, '1' = 01, 'A' = 1010, '0', '0' (J2012 bit layout) */
 
 static inline uint32_t sb_dtc_code(int index) {
-    unsigned kind = (unsigned)index >> 2, corner = (unsigned)index & 3u; /* 4 corners */
+    unsigned kind = SB_DTC_KIND_OF(index), corner = SB_DTC_CORNER_OF(index);
     uint32_t code = SB_DTC_C1A00 + ((uint32_t)SB_DTC_KIND_GROUP[kind] << 4) + corner;
     return (code << 8) | SB_DTC_KIND_FTB[kind];
 }

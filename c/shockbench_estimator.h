@@ -32,6 +32,12 @@
 
 #define SB_EST_CORNERS 4
 #define SB_EST_REGRESSORS 10 /* per axle: X_L X_R D_L D_R F_L F_R A_L A_R, other axle, stop */
+/* ticks % cal->FIELD == 0 for a tick period FIELD, without a division (the calibration
+ * header's derived constants; sb_is_multiple_u32). */
+#define SB_CAL_IS_MULTIPLE(x, cal, field)                                                  \
+    sb_is_multiple_u32((x), (cal)->field##_odd_inv_u32, (cal)->field##_odd_max_u32,         \
+                       (int)(cal)->field##_pow2_shift)
+
 #define SB_EST_TRI (SB_EST_REGRESSORS * (SB_EST_REGRESSORS + 1) / 2)
 #define SB_EST_NE_SHIFT_MIN 10
 #define SB_EST_NE_DIAG_BITS 26
@@ -628,7 +634,7 @@ static inline void sb_est_step(sb_est_t *e, const shockbench_calibration_t *cal,
     const int32_t clipw = cal->wheel_clip_raw, clipb = cal->body_clip_raw;
     const int32_t flatc = cal->flat_clip_min_raw;
     e->ticks++;
-    if (e->vshift < cal->vel_shift_final && e->ticks % (uint32_t)cal->vel_gear_ticks == 0) {
+    if (e->vshift < cal->vel_shift_final && SB_CAL_IS_MULTIPLE(e->ticks, cal, vel_gear_ticks)) {
         e->vshift++;
         for (c = 0; c < SB_EST_CORNERS; c++) {
             if (e->vdc[c] > INT64_MAX / 2 || e->vdc[c] < INT64_MIN / 2) {
@@ -779,8 +785,9 @@ static inline void sb_est_step(sb_est_t *e, const shockbench_calibration_t *cal,
             e->n_acc[ax]++;
             if (e->valid_ticks[ax] < 0x7FFFFFFFu) e->valid_ticks[ax]++;
         }
-        if (e->ticks % (uint32_t)cal->solve_period_ticks
-            == (uint32_t)(ax * (cal->solve_period_ticks >> 1))) {
+        /* ticks % solve_period_ticks == phase (axle 0 at 0, axle 1 half a period later) */
+        uint32_t phase = (uint32_t)(ax * (cal->solve_period_ticks >> 1));
+        if (e->ticks >= phase && SB_CAL_IS_MULTIPLE(e->ticks - phase, cal, solve_period_ticks)) {
             sb_est_solve(e, cal, ax);
         }
     }

@@ -71,20 +71,38 @@ static inline int64_t sb_mul_shift(int64_t a, int64_t b, int shift, int bits,
     return sb_ssat(sb_rshift_round(a * b, shift), bits, counter);
 }
 
-/* mul_s64_sat: a * b saturated to int64 (counted), exact where it fits. The magnitude
- * test is a 64-bit division here; firmware can decide most cases from two CLZ first. */
+/* mul_s64_sat: a * b saturated to int64 (counted), exact where it fits. The magnitude test
+ * forms the 128-bit product from 32-bit halves: no division. */
 static inline int64_t sb_mul_s64_sat(int64_t a, int64_t b, uint8_t *counter) {
-    uint64_t ua, ub, lim, p;
+    uint64_t ua, ub, lim, a_hi, b_hi, cross, low, p;
     int neg;
     if (a == 0 || b == 0) return 0;
     neg = (a < 0) != (b < 0);
     ua = a < 0 ? (uint64_t)0 - (uint64_t)a : (uint64_t)a;
     ub = b < 0 ? (uint64_t)0 - (uint64_t)b : (uint64_t)b;
     lim = neg ? UINT64_C(1) << 63 : (uint64_t)INT64_MAX;
-    if (ua > lim / ub) { sb_hit(counter); return neg ? INT64_MIN : INT64_MAX; }
-    p = ua * ub;
+    a_hi = ua >> 32;
+    b_hi = ub >> 32;
+    /* both high halves set: >= 2^64; else one cross product, below 2^64 */
+    cross = a_hi && b_hi ? UINT64_MAX
+                         : a_hi * (ub & 0xFFFFFFFFu) + b_hi * (ua & 0xFFFFFFFFu);
+    low = (ua & 0xFFFFFFFFu) * (ub & 0xFFFFFFFFu);
+    p = (cross << 32) + low; /* the product mod 2^64 */
+    if ((cross >> 32) != 0 || p < low || p > lim) {
+        sb_hit(counter);
+        return neg ? INT64_MIN : INT64_MAX;
+    }
     if (!neg) return (int64_t)p;
     return p == UINT64_C(1) << 63 ? INT64_MIN : -(int64_t)p;
+}
+
+/* x % p == 0 without a division, for p = 2^shift * d (d odd) and the offline constants
+ * odd_inv = d^-1 mod 2^32, odd_max = (2^32 - 1) / d that `shockbench calibrate --c-header`
+ * derives for the calibration's tick periods (Hacker's Delight 10-17). */
+static inline int sb_is_multiple_u32(uint32_t x, uint32_t odd_inv_u32, uint32_t odd_max_u32,
+                                     int shift) {
+    return (x & ((UINT32_C(1) << shift) - 1u)) == 0
+           && (uint32_t)((x >> shift) * odd_inv_u32) <= odd_max_u32;
 }
 
 /* mac_s64: acc + a * b clipped to int64 (a, b int32, so a * b cannot overflow). */

@@ -7,6 +7,7 @@ from __future__ import annotations
 import random
 from pathlib import Path
 
+from ecu.calibration_c import multiple_test_constants
 from ecu.core import fixmath as fm
 from tests.c_build import build_driver, needs_cc, run_driver
 
@@ -55,6 +56,10 @@ int main(void) {
         } else if (!strcmp(fn, "div_sat")) {
             int32_t n, d; int f, bits; scanf("%" SCNd32 " %" SCNd32 " %d %d", &n, &d, &f, &bits);
             { int64_t r = sb_div_sat(n, d, f, bits, &c); printf("%" PRId64 " %u\n", r, c); }
+        } else if (!strcmp(fn, "is_multiple_u32")) {
+            uint32_t x, inv, most; int k;
+            scanf("%" SCNu32 " %" SCNu32 " %" SCNu32 " %d", &x, &inv, &most, &k);
+            printf("%d 0\n", sb_is_multiple_u32(x, inv, most, k));
         } else if (!strcmp(fn, "isqrt_u64")) {
             uint64_t x; scanf("%" SCNu64, &x);
             printf("%" PRIu32 " 0\n", sb_isqrt_u64(x));
@@ -137,6 +142,13 @@ def cases(rng: random.Random) -> list[tuple[str, tuple[int, ...], tuple[int, int
         add("clz32", (x,), fm.clz32, x)
         d, f = rng.choice(u32) or 1, rng.randint(0, 31)
         add("udiv_frac", (x, d, f), fm.udiv_frac, x, d, f)
+    periods = [1, 2, 3, 5, 20, 25, 100, 200, 256, 1000, 65535, 2**30, 2**31 - 1] + \
+        [rng.randint(1, 2**31 - 1) for _ in range(20)]
+    for period in periods:  # against x % period, for the constants the C header derives
+        inv, most, k = multiple_test_constants(period)
+        for x in [rng.choice(u32) for _ in range(30)] + [0, period, period * 7 % 2**32,
+                                                          2**32 - 1, 2**32 - period]:
+            out.append(("is_multiple_u32", (x, inv, most, k), (int(x % period == 0), 0)))
     u64 = [rng.randint(0, (1 << 64) - 1) for _ in range(500)] + \
         [0, 1, 2, 3, (1 << 64) - 1] + [k * k + d for k in (1 << 31, (1 << 32) - 1, 12345)
                                        for d in (-1, 0, 1, k, k + 1)]
@@ -169,4 +181,4 @@ def test_c_header_equals_python_fixmath(tmp_path: Path) -> None:
             mismatches.append(f"{name}{args[:6]}: C {line!r}, Python {want} {want_count}")
     assert not mismatches, f"{len(mismatches)} of {len(todo)}:\n" + "\n".join(mismatches[:10])
     names = {name for name, _, _ in todo}
-    assert len(names) == 14 and len(todo) > 8000
+    assert len(names) == 15 and len(todo) > 8000

@@ -6,6 +6,8 @@ budget there, checked at compile time."""
 
 from __future__ import annotations
 
+import re
+import shutil
 import subprocess
 from pathlib import Path
 
@@ -95,11 +97,9 @@ void ecu_stop(void) { sb_node_finish(&node); }
 """
 
 
-@pytest.mark.parametrize("target", [[], ["-m32"]], ids=["native", "m32"])
-def test_the_node_builds_freestanding_with_firmware_warnings(tmp_path: Path,
-                                                             target: list[str]) -> None:
-    """c/shockbench_node.h with the code `shockbench dbc --c-source` writes (its header
-    only: the generated .c uses memset from the C library)."""
+def _node_unit(tmp_path: Path, extra: list[str]) -> tuple[subprocess.CompletedProcess, Path]:
+    """Compile the core and node unit (the header of `shockbench dbc --c-source` only: the
+    generated .c uses memset from the C library)."""
     from dbc.c_source import write_c_sources
 
     assert CC is not None
@@ -107,10 +107,45 @@ def test_the_node_builds_freestanding_with_firmware_warnings(tmp_path: Path,
     (tmp_path / "shockbench_calibration.h").write_text(calibration_to_c_header(load_calibration()))
     src = tmp_path / "node_unit.c"
     src.write_text(NODE_UNIT)
-    build = subprocess.run([CC, *FLAGS, *target, "-I", str(REPO / "c"), "-I", str(tmp_path),
-                            "-c", str(src), "-o", str(tmp_path / "node_unit.o")],
-                           capture_output=True, text=True)
+    obj = tmp_path / "node_unit.o"
+    return subprocess.run([CC, *FLAGS, *extra, "-I", str(REPO / "c"), "-I", str(tmp_path),
+                           "-c", str(src), "-o", str(obj)], capture_output=True, text=True), obj
+
+
+@pytest.mark.parametrize("target", [[], ["-m32"]], ids=["native", "m32"])
+def test_the_node_builds_freestanding_with_firmware_warnings(tmp_path: Path,
+                                                             target: list[str]) -> None:
+    build, _ = _node_unit(tmp_path, target)
     if target and build.returncode != 0 and ("-m32" in build.stderr
                                              or "unrecognized" in build.stderr):
         pytest.skip(f"this compiler has no 32-bit target: {build.stderr.strip()[:200]}")
     assert build.returncode == 0, build.stderr
+
+
+DIVIDE_HELPERS = re.compile(r"__(u?div|u?mod|aeabi_[iu]?l?div|aeabi_[iu]?divmod)")
+X86_DIVIDE = re.compile(r"\s(i?div[bwlq]?|div[sp][sd]|vdiv\w+)\s")
+
+
+@pytest.mark.parametrize("opts", [["-Os"], ["-O2"], ["-m32", "-Os"]],
+                         ids=["Os", "O2", "m32-Os"])
+def test_the_firmware_has_no_division(tmp_path: Path, opts: list[str]) -> None:
+    """Core and node compiled: no call of a division helper (libgcc's __udivdi3 and the
+    like, which a 32-bit target needs for a 64-bit division) and, on x86, no division
+    instruction."""
+    build, obj = _node_unit(tmp_path, opts)
+    if "-m32" in opts and build.returncode != 0 and ("-m32" in build.stderr
+                                                     or "unrecognized" in build.stderr):
+        pytest.skip(f"this compiler has no 32-bit target: {build.stderr.strip()[:200]}")
+    assert build.returncode == 0, build.stderr
+    nm, objdump = shutil.which("nm"), shutil.which("objdump")
+    if nm is None or objdump is None:
+        pytest.skip("no binutils (nm, objdump) here")
+    undefined = subprocess.run([nm, "-u", str(obj)], capture_output=True, text=True).stdout
+    assert not DIVIDE_HELPERS.search(undefined), undefined
+    assert "can_transmit" in undefined  # the listing is real
+    code = subprocess.run([objdump, "-d", str(obj)], capture_output=True, text=True).stdout
+    arch = subprocess.run([objdump, "-f", str(obj)], capture_output=True, text=True).stdout
+    if "i386" not in arch:  # i386, i386:x86-64
+        pytest.skip("the instruction check knows x86 only")
+    found = [line for line in code.splitlines() if X86_DIVIDE.search(line)]
+    assert not found, found[:5]

@@ -61,6 +61,15 @@ def test_int32_limits_compile_and_a_wider_value_is_refused(tmp_path: Path) -> No
     object.__setattr__(wide, "holdoff_ticks", 2**31)
     with pytest.raises(ValueError, match="holdoff_ticks"):
         calibration_to_c_header(wide)
+    no_period = dataclasses.replace(cal)
+    object.__setattr__(no_period, "vel_gear_ticks", 0)  # past the validation
+    with pytest.raises(ValueError, match="vel_gear_ticks: a tick period must be 1"):
+        calibration_to_c_header(no_period)
+
+
+def test_a_calibration_without_a_gear_period_is_refused() -> None:
+    with pytest.raises(ValueError, match="vel_gear_ticks must be 1..65535"):
+        dataclasses.replace(load_calibration(), vel_gear_ticks=0)
 
 
 def test_cli_writes_json_and_header_of_the_same_vehicle(tmp_path: Path) -> None:

@@ -232,6 +232,8 @@ class Calibration:
             raise ValueError("calibration rh_lr_max_raw must be 1..4095 raw counts")
         if self.solve_period_ticks < 2 or self.solve_period_ticks % 2:
             raise ValueError("calibration solve_period_ticks must be even and >= 2")
+        if not 0 < self.vel_gear_ticks < 1 << 16:
+            raise ValueError("calibration vel_gear_ticks must be 1..65535 ticks")
         if (self.solve_period_ticks * self.reg_limit * self.reg_limit
                 >> (2 * NE_SHIFT_MIN)) >= 1 << 30:
             raise ValueError("calibration: solve_period_ticks x reg_limit**2 x "
