@@ -1,7 +1,7 @@
 """Replay throughput against the floor any replay pays, and the one-hour projection.
 
     python benchmarks/bench_replay.py [--seconds 60] [--log FILE] [--repeat 3]
-                                      [--no-streaming] [--c] [--mypyc-dir DIR]
+                                      [--no-streaming] [--c] [--c-node] [--mypyc-dir DIR]
 
 - floor: python-can's `can.LogReader` over the log, decoding every frame the DBC knows with
   cantools (`Message.decode(data, scaling=False, decode_choices=False)`, what the ECU does).
@@ -10,6 +10,9 @@
   vectorised, the numba batch ECU (ecu.batch), the node's output frames (tools/replay/fast.py).
 - c (with `--c`): `replay_file(..., engine="c")`: the batch engine with the C core
   (c/shockbench_core.h compiled here) instead of the numba kernel; outputs must be
+  bit-identical to batch.
+- c-node (with `--c-node`): `replay_file(..., engine="c-node")`: every frame through the C
+  node and core (c/shockbench_node.h, one ctypes call per frame); outputs must be
   bit-identical to batch.
 - aligned: the batch engine on the same log with one ACCEL frame's CRC broken (candump logs
   only), so it takes its general route: the node's E2E receivers and TickAligner in Python.
@@ -203,6 +206,8 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3, help="best of N (default 3)")
     ap.add_argument("--mypyc-dir", type=Path, help="also replay with a mypyc build of ecu/core")
     ap.add_argument("--c", action="store_true", help="also the c engine (the C core)")
+    ap.add_argument("--c-node", action="store_true",
+                    help="also the c-node engine (the C node and core)")
     ap.add_argument("--no-streaming", action="store_true",
                     help="skip the streaming engine (long logs)")
     args = ap.parse_args()
@@ -220,10 +225,12 @@ def main() -> None:
         n, digest_b = replay(path, "batch")  # first run: loads (or compiles) the numba kernel
         t_cold = time.perf_counter() - t0
         # interleaved, best of N each: the machine is shared, load comes and goes
-        t_floor = t_read = t_batch = t_stream = t_aligned = t_ccore = float("inf")
-        digest = digest_cc = None
+        t_floor = t_read = t_batch = t_stream = t_aligned = t_ccore = t_cnode = float("inf")
+        digest = digest_cc = digest_cn = None
         if args.c:
             replay(path, "c")  # first run: builds (or loads) the C library
+        if args.c_node:
+            replay(path, "c-node")
         for _ in range(args.repeat):
             t, n_floor = best_of(1, lambda: floor(path))
             t_floor = min(t_floor, t)
@@ -234,6 +241,9 @@ def main() -> None:
             if args.c:
                 t, (n, digest_cc) = best_of(1, lambda: replay(path, "c"))
                 t_ccore = min(t_ccore, t)
+            if args.c_node:
+                t, (n, digest_cn) = best_of(1, lambda: replay(path, "c-node"))
+                t_cnode = min(t_cnode, t)
             if broken is not None:
                 t, _ = best_of(1, lambda: replay(broken, "batch", aligned=True))
                 t_aligned = min(t_aligned, t)
@@ -255,6 +265,12 @@ def main() -> None:
             print(f"c      (engine=c, the C core):        {fps_cc:10.0f} frames/s, "
                   f"ratio to floor {t_ccore / t_floor:.2f}, "
                   f"1 h in {FRAMES_PER_HOUR / fps_cc:.0f} s, outputs {same} to batch")
+        if args.c_node:
+            fps_cn = n / t_cnode
+            same = "bit-identical" if digest_cn == digest_b else f"DIFFERENT ({digest_cn})"
+            print(f"c-node (engine=c-node, C node+core):  {fps_cn:10.0f} frames/s, "
+                  f"ratio to floor {t_cnode / t_floor:.2f}, "
+                  f"1 h in {FRAMES_PER_HOUR / fps_cn:.0f} s, outputs {same} to batch")
         if broken is not None:
             fps_a = n / t_aligned
             print(f"aligned (batch, general route):       {fps_a:10.0f} frames/s, "

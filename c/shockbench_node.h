@@ -50,6 +50,12 @@
 #define SB_NODE_RIDE_RAW_MIN (-2048)
 #define SB_NODE_RIDE_RAW_MAX 2047
 
+/* The core step a tick goes to: a build may route it through its own function with
+ * sb_core_step's parameters (a data logger, a test tap) by defining this first. */
+#ifndef SB_NODE_CORE_STEP
+#define SB_NODE_CORE_STEP sb_core_step
+#endif
+
 /* A classic CAN frame. */
 #define SB_FRAME_REMOTE 0x01u
 #define SB_FRAME_ERROR 0x02u
@@ -255,7 +261,7 @@ static inline void sb_node_step_(sb_node_t *n, int64_t tick, const sb_node_slot_
         for (c = 0; c < SB_EST_CORNERS; c++) fresh[c] = n->ride_valid[c];
     }
     n->ride_new = 0; /* fresh once: on the first step after the frame */
-    sb_core_step(n->core, body, wheel, ok, sb_node_speed_at_(n, tick), ride, fresh);
+    SB_NODE_CORE_STEP(n->core, body, wheel, ok, sb_node_speed_at_(n, tick), ride, fresh);
     n->ticks++;
     first = !n->has_output;
     for (i = 0; i < SB_N_DTC; i++) {

@@ -31,6 +31,7 @@ from ecu.core.pipeline import EcuCore
 C_DIR = Path(__file__).resolve().parents[1] / "c"
 HEADERS = ("shockbench_fixmath.h", "shockbench_linsolve.h", "shockbench_dtc.h",
            "shockbench_estimator.h", "shockbench_core.h")
+NODE_HEADERS = ("shockbench_e2e.h", "shockbench_node.h")
 
 _LOOP_C = r"""
 #include <stdint.h>
@@ -88,20 +89,31 @@ def _cache_dir() -> Path:
     return Path(base) / "shockbench" / "c_core"
 
 
-def build_library(calibration: Calibration) -> Path:
-    """The shared library of the C core with `calibration` compiled in (built once, then
-    taken from the cache; the build goes to a temporary name and is renamed into place)."""
-    missing = [h for h in HEADERS if not (C_DIR / h).is_file()]
+def build_library(calibration: Calibration, node: bool = False) -> Path:
+    """The shared library of the C core (node=True: of the node around it, `ecu.c_node`) with
+    `calibration` compiled in (built once, then taken from the cache; the build goes to a
+    temporary name and is renamed into place)."""
+    headers = HEADERS + (NODE_HEADERS if node else ())
+    missing = [h for h in headers if not (C_DIR / h).is_file()]
     if missing:
         raise CCoreError(f"the C headers {', '.join(missing)} are not in {C_DIR}: the C core "
                          "needs the Shockbench source tree (pip install -e)")
     cc = _compiler()
-    cal_h = calibration_to_c_header(calibration)
+    sources = {"shockbench_calibration.h": calibration_to_c_header(calibration)}
+    if node:
+        from dbc.c_source import c_sources
+        from ecu.c_node import NODE_LOOP_C
+
+        sources.update(c_sources())
+        sources["loop.c"] = NODE_LOOP_C
+    else:
+        sources["loop.c"] = _LOOP_C
     digest = hashlib.sha256()
-    for part in (cc, cal_h, _LOOP_C, *((C_DIR / h).read_text() for h in HEADERS)):
+    for part in (cc, *sources.values(), *((C_DIR / h).read_text() for h in headers)):
         digest.update(part.encode())
         digest.update(b"\0")
-    lib = _cache_dir() / f"libshockbench_core_{digest.hexdigest()[:16]}.so"
+    kind = "node" if node else "core"
+    lib = _cache_dir() / f"libshockbench_{kind}_{digest.hexdigest()[:16]}.so"
     if lib.is_file():
         return lib
     try:
@@ -111,8 +123,8 @@ def build_library(calibration: Calibration) -> Path:
                          "(set XDG_CACHE_HOME to a writable directory)") from None
     with tempfile.TemporaryDirectory() as tmp:
         t = Path(tmp)
-        (t / "shockbench_calibration.h").write_text(cal_h)
-        (t / "loop.c").write_text(_LOOP_C)
+        for name, text in sources.items():
+            (t / name).write_text(text)
         out = t / "lib.so"
         try:
             build = subprocess.run([cc, "-std=c99", "-O2", "-shared", "-fPIC", "-I",
@@ -121,7 +133,7 @@ def build_library(calibration: Calibration) -> Path:
         except OSError as err:
             raise CCoreError(f"the C compiler {cc} could not be run: {err}") from None
         if build.returncode != 0:
-            raise CCoreError(f"building the C core with {cc} failed: "
+            raise CCoreError(f"building the C {kind} with {cc} failed: "
                              f"{build.stderr.strip()[:600]}")
         partial = lib.with_suffix(f".{os.getpid()}.part")
         try:

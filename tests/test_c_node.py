@@ -12,6 +12,7 @@ for a while; on a car with all four corners and on one without RR."""
 from __future__ import annotations
 
 import random
+import re
 import subprocess
 from pathlib import Path
 
@@ -119,6 +120,8 @@ def driver(tmp_path_factory: pytest.TempPathFactory) -> Path:
     tmp = tmp_path_factory.mktemp("c_node")
     assert main(["dbc", "--c-source", str(tmp)]) == 0  # write_c_sources
     assert {p.name for p in tmp.iterdir()} == {HEADER_NAME, SOURCE_NAME, E2E_HEADER_NAME}
+    for name in (HEADER_NAME, SOURCE_NAME):  # reproducible: no time of generation stamped
+        assert not re.search(r"\d\d:\d\d:\d\d", (tmp / name).read_text()), name
     (tmp / "shockbench_calibration.h").write_text(calibration_to_c_header(CAL))
     return build_driver(DRIVER.replace("@SOURCE@", str(tmp / SOURCE_NAME)), tmp, "node",
                         include=tmp)

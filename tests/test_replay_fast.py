@@ -190,12 +190,9 @@ def test_faults_that_need_the_node_aligner(short_frames: list[can.Message], tmp_
         assert node["late_frames"] == 0 and node["ticks"] == 600
 
 
-def test_many_faults_on_the_worn_drive(worn_log: Path, tmp_path: Path,
-                                       monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(fast, "BLOCK_TICKS", 4096)
-    """Seeded random faults all over the 90 s drive (frames dropped, duplicated, swapped with
-    their neighbour, CRC-corrupted, error frames and pauses): the aligned route, the same
-    result as the streaming engine, DTCs included."""
+def chaos_frames(worn_log: Path) -> list[can.Message]:
+    """Seeded random faults all over the 90 s drive: frames dropped, duplicated, swapped
+    with their neighbour, CRC-corrupted, error frames and pauses."""
     rng = np.random.default_rng(11)
     frames = []
     for f in can.LogReader(worn_log):
@@ -215,6 +212,15 @@ def test_many_faults_on_the_worn_drive(worn_log: Path, tmp_path: Path,
     for k in rng.integers(1, len(frames), 3):  # pauses longer than the receive timeout
         for f in frames[k:]:
             f.timestamp += 0.3
+    return frames
+
+
+def test_many_faults_on_the_worn_drive(worn_log: Path, tmp_path: Path,
+                                       monkeypatch: pytest.MonkeyPatch) -> None:
+    """`chaos_frames`: the aligned route, the same result as the streaming engine, DTCs
+    included."""
+    monkeypatch.setattr(fast, "BLOCK_TICKS", 4096)
+    frames = chaos_frames(worn_log)
     used, doc = assert_same(write(frames, tmp_path / "chaos.log"))
     assert used == "batch"
     node = doc["ecu"]
@@ -513,3 +519,21 @@ def test_the_c_engine_gives_the_streaming_result(
     used, doc = assert_same(write(frames, tmp_path / "ignition.log"), "c")
     assert used == "c"
     assert cli.main(["replay", str(tmp_path / "ignition.log"), "--engine", "c", "--json"]) == 0
+
+
+@needs_cc
+def test_the_c_node_engine_gives_the_streaming_result(
+        worn_log: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """`--engine c-node`: every frame through the C node and core (c/shockbench_node.h and
+    cantools' generated code, compiled here): the streaming engine's result, frame for
+    frame and timestamp for timestamp, on the worn drive and on its faulty copy."""
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    used, doc = assert_same(worn_log, "c-node")
+    assert used == "c-node" and doc["corners"]["FL"]["service_damper"]
+    assert doc["corners"]["RR"]["service_damper"] and not doc["corners"]["FR"]["service_damper"]
+    used, doc = assert_same(write(chaos_frames(worn_log), tmp_path / "chaos.log"), "c-node")
+    node = doc["ecu"]
+    assert node["late_frames"] > 0 and node["errors"]["E2ECrcError"] > 0
+    assert doc["dtcs"] and doc["error_frames"] > 0
+    assert cli.main(["replay", str(worn_log), "--engine", "c-node", "--corners", "FL",
+                     "--json"]) == 0

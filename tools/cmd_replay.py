@@ -5,8 +5,9 @@ Reads every format python-can's LogReader reads (candump .log, .asc, .blf, .trc,
 .mf4, and .gz of them). Frames the DBC does not know are counted and ignored; E2E failures,
 gaps and reordered timestamps are counted and handled by the same code as the live ECU.
 A file with no readable CAN frame is an error (exit 2). --engine picks the batch engine
-(numba batch ECU, same result) or the streaming reference; auto (default) uses batch where the
-log allows it (docs/replay.md).
+(numba batch ECU, same result), the streaming reference, or the C firmware (c-node: the C
+node and core, same result); auto (default) uses batch where the log allows it
+(docs/replay.md).
 """
 
 from __future__ import annotations
@@ -43,7 +44,9 @@ def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument("--engine", choices=ENGINES, default="auto",
                         help="batch: the numba batch ECU (regular logs only); c: the same "
                              "with the C core of c/ compiled here; streaming: every "
-                             "frame through the live node and core; auto (default): batch "
+                             "frame through the live node and core; c-node: every frame "
+                             "through the C node and core (c/shockbench_node.h, compiled "
+                             "here); auto (default): batch "
                              "where the log allows it (docs/replay.md)")
     add_corners_argument(parser)
     parser.add_argument("--check-recorded", action="store_true",

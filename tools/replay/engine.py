@@ -104,6 +104,21 @@ class _CoreTap:
         return distance_km(self.speed_sum_q9_7)
 
 
+class _CNodeTap:
+    """`_CoreTap`'s view of the C node (ecu.c_node.CNode), whose library taps its core."""
+
+    def __init__(self, node: Any) -> None:
+        self.node = node
+        self.fitted = node.fitted
+
+    @property
+    def seen(self) -> list[bool]:
+        return self.node.seen  # type: ignore[no-any-return]
+
+    def distance_km(self) -> float:
+        return distance_km(self.node.speed_sum_q9_7())
+
+
 def distance_km(speed_sum_q9_7: int) -> float:
     """Distance of ticks whose known speeds (km/h * 128) sum to `speed_sum_q9_7`."""
     return speed_sum_q9_7 / 128.0 * TICK_S / 3600.0
@@ -143,7 +158,8 @@ class ReplayResult:
     outputs: list[can.Message] = field(default_factory=list)  # the ECU's frames, in order
     recorded_outputs: list[can.Message] = field(default_factory=list)  # ECU frames in the log
     timeline: dict[str, list[tuple[float, float | None]]] = field(default_factory=dict)
-    engine: str = "streaming"  # "batch": tools.replay.fast; "streaming": EcuNode + EcuCore
+    engine: str = "streaming"  # "batch": tools.replay.fast; "streaming": EcuNode + EcuCore;
+    # "c-node": the C node and core (ecu.c_node)
     engine_reason: str | None = None  # why auto mode ran the streaming engine
     corners_without_samples: list[str] = field(default_factory=list)  # FL .. RR, none valid
 
@@ -256,10 +272,18 @@ class Replayer:
     """
 
     def __init__(self, core: Any, keep_outputs: bool = False, keep_recorded: bool = False,
-                 warn: Callable[[str], None] | None = None) -> None:
-        self.tap = _CoreTap(core)
-        self.node = EcuNode(self.tap, self._on_output, save_snapshot=None,
-                            warn=warn or (lambda text: None))
+                 warn: Callable[[str], None] | None = None, c_node: bool = False) -> None:
+        self.tap: _CoreTap | _CNodeTap
+        self.node: Any
+        if c_node:  # the C node and core of `core`'s calibration (ecu.c_node)
+            from ecu.c_node import CNode
+
+            cnode = CNode.from_core(core, self._on_output)
+            self.tap, self.node = _CNodeTap(cnode), cnode
+        else:
+            self.tap = _CoreTap(core)
+            self.node = EcuNode(self.tap, self._on_output, save_snapshot=None,
+                                warn=warn or (lambda text: None))
         self.keep_outputs = keep_outputs
         self.keep_recorded = keep_recorded
         self.rx_ids = _rx_ids()
@@ -328,7 +352,7 @@ def build_core(calibration: Path | None = None, corners: str | None = None) -> A
     return ecu_build_core(argparse.Namespace(calibration=calibration, corners=corners), None)
 
 
-ENGINES = ("auto", "batch", "c", "streaming")
+ENGINES = ("auto", "batch", "c", "c-node", "streaming")
 # auto: below this file size the streaming engine finishes before the batch engine has
 # loaded its numba kernel (~1 s per process; ~20k frames of candump text)
 AUTO_BATCH_MIN_BYTES = 1_000_000
@@ -342,8 +366,9 @@ def replay_file(path: str | PathLike[str], core: Any | None = None,
     engine "streaming": every frame through EcuNode and EcuCore (the reference); "batch":
     `tools.replay.fast` (the same result for a regular log, `Irregular` otherwise); "c": the
     same with the C core (c/shockbench_core.h, compiled here) instead of the numba kernel;
-    "auto": batch for a log of at least AUTO_BATCH_MIN_BYTES that allows it, else streaming
-    (`engine_reason` says why)."""
+    "c-node": every frame through the C node and core (c/shockbench_node.h, compiled here),
+    the whole C firmware apart from UDS; "auto": batch for a log of at least
+    AUTO_BATCH_MIN_BYTES that allows it, else streaming (`engine_reason` says why)."""
     if engine not in ENGINES:
         raise ValueError(f"engine {engine!r} is not one of {', '.join(ENGINES)}")
     core = core if core is not None else build_core(calibration)
@@ -353,6 +378,17 @@ def replay_file(path: str | PathLike[str], core: Any | None = None,
         engine = "streaming"
         reason = (f"small log ({size} bytes): streaming is faster than loading the batch "
                   "ECU")
+    if engine == "c-node":
+        from ecu.c_core import CCoreError
+        from tools.replay.fast import Irregular
+
+        try:
+            result = replay_streaming(path, core, keep_outputs=keep_outputs,
+                                      keep_recorded=keep_recorded, c_node=True)
+        except CCoreError as err:
+            raise Irregular(f"the C node cannot run here: {err}") from None
+        result.engine = "c-node"
+        return result
     if engine != "streaming":
         from tools.replay.fast import Irregular, replay_batch
 
@@ -378,9 +414,11 @@ def _file_size(path: str | PathLike[str]) -> int | None:
 
 
 def replay_streaming(path: str | PathLike[str], core: Any, keep_outputs: bool = False,
-                     keep_recorded: bool = False) -> ReplayResult:
-    """Every frame of the log at `path` through EcuNode around `core`."""
-    replayer = Replayer(core, keep_outputs=keep_outputs, keep_recorded=keep_recorded)
+                     keep_recorded: bool = False, c_node: bool = False) -> ReplayResult:
+    """Every frame of the log at `path` through EcuNode around `core` (c_node: through the
+    C node and core of its calibration, c/shockbench_node.h)."""
+    replayer = Replayer(core, keep_outputs=keep_outputs, keep_recorded=keep_recorded,
+                        c_node=c_node)
     stats = ReadStats(str(path))
     replayer.stats = stats
     replayer.result.stats = stats
