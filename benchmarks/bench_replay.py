@@ -259,18 +259,14 @@ def main() -> None:
               f"1 h of 4-corner driving in {FRAMES_PER_HOUR / fps_b:.0f} s "
               f"(first run {t_cold:.2f} s: {n / t_cold:.0f} frames/s)")
         print(f"       outputs: {digest_b}")
-        if args.c:
-            fps_cc = n / t_ccore
-            same = "bit-identical" if digest_cc == digest_b else f"DIFFERENT ({digest_cc})"
-            print(f"c      (engine=c, the C core):        {fps_cc:10.0f} frames/s, "
-                  f"ratio to floor {t_ccore / t_floor:.2f}, "
-                  f"1 h in {FRAMES_PER_HOUR / fps_cc:.0f} s, outputs {same} to batch")
-        if args.c_node:
-            fps_cn = n / t_cnode
-            same = "bit-identical" if digest_cn == digest_b else f"DIFFERENT ({digest_cn})"
-            print(f"c-node (engine=c-node, C node+core):  {fps_cn:10.0f} frames/s, "
-                  f"ratio to floor {t_cnode / t_floor:.2f}, "
-                  f"1 h in {FRAMES_PER_HOUR / fps_cn:.0f} s, outputs {same} to batch")
+        for wanted, label, t_c, digest_c in (
+                (args.c, "c      (engine=c, the C core):       ", t_ccore, digest_cc),
+                (args.c_node, "c-node (engine=c-node, C node+core): ", t_cnode, digest_cn)):
+            if wanted:
+                fps_c = n / t_c
+                same = "bit-identical" if digest_c == digest_b else f"DIFFERENT ({digest_c})"
+                print(f"{label}{fps_c:10.0f} frames/s, ratio to floor {t_c / t_floor:.2f}, "
+                      f"1 h in {FRAMES_PER_HOUR / fps_c:.0f} s, outputs {same} to batch")
         if broken is not None:
             fps_a = n / t_aligned
             print(f"aligned (batch, general route):       {fps_a:10.0f} frames/s, "
