@@ -78,16 +78,25 @@ NODE_UNIT = r"""
 #include "shockbench.h"
 #include "shockbench_e2e_ids.h"
 #include "shockbench_node.h"
+#include "shockbench_uds.h"
 
 static sb_core_t core;
 static sb_node_t node;
+static sb_uds_t uds;
+static const uint8_t version[] = {'1', '.', '0'};
 
 void can_transmit(void *ctx, const sb_frame_t *frame);
 
 int ecu_init(void) {
     int rc = sb_core_init(&core, &SHOCKBENCH_CALIBRATION, 0);
     sb_node_init(&node, &core, can_transmit, 0, 0);
+    sb_uds_init(&uds, &node, version, (uint8_t)sizeof version);
     return rc;
+}
+
+int ecu_uds(const uint8_t *req, int len, int functional, uint32_t now_ms, uint8_t *resp,
+            int cap) {
+    return sb_uds_handle(&uds, req, len, functional, now_ms, resp, cap);
 }
 
 void ecu_on_frame(const sb_frame_t *frame) { sb_node_on_frame(&node, frame); }
@@ -98,8 +107,8 @@ void ecu_stop(void) { sb_node_finish(&node); }
 
 
 def _node_unit(tmp_path: Path, extra: list[str]) -> tuple[subprocess.CompletedProcess, Path]:
-    """Compile the core and node unit (the header of `shockbench dbc --c-source` only: the
-    generated .c uses memset from the C library)."""
+    """Compile the unit of core, node and UDS server (the header of `shockbench dbc
+    --c-source` only: the generated .c uses memset from the C library)."""
     from dbc.c_source import write_c_sources
 
     assert CC is not None
@@ -129,7 +138,7 @@ X86_DIVIDE = re.compile(r"\s(i?div[bwlq]?|div[sp][sd]|vdiv\w+)\s")
 @pytest.mark.parametrize("opts", [["-Os"], ["-O2"], ["-m32", "-Os"]],
                          ids=["Os", "O2", "m32-Os"])
 def test_the_firmware_has_no_division(tmp_path: Path, opts: list[str]) -> None:
-    """Core and node compiled: no call of a division helper (libgcc's __udivdi3 and the
+    """Core, node and UDS server compiled: no call of a division helper (libgcc's __udivdi3 and the
     like, which a 32-bit target needs for a 64-bit division) and, on x86, no division
     instruction."""
     build, obj = _node_unit(tmp_path, opts)

@@ -25,7 +25,9 @@ from ecu.calibration_c import calibration_to_c_header
 from ecu.calibration_io import load_calibration
 from ecu.core.dtc import CDTC, DtcKind, dtc_code, dtc_index
 from ecu.core.pipeline import EcuCore
+from ecu.diagnostics import NodeDiagnostics
 from ecu.node import EcuNode
+from ecu.uds_server import UdsServer
 from plant.frames import ignition_off_frame, iter_frames
 from plant.scenario import Scenario
 from plant.sim import run
@@ -46,10 +48,13 @@ DRIVER = r"""
 #include "shockbench.h"
 #include "shockbench_e2e_ids.h"
 #include "shockbench_node.h"
+#include "shockbench_uds.h"
 #include "@SOURCE@"
 
 static sb_core_t core;
 static sb_node_t node;
+static sb_uds_t uds;
+static const char version[] = "@VERSION@";
 static int64_t words[SB_NVM_WORDS];
 
 static void on_send(void *ctx, const sb_frame_t *f) {
@@ -79,6 +84,7 @@ int main(void) {
     for (c = 0; c < 4; c++) fitted[c] = (uint8_t)f[c];
     if (sb_core_init(&core, &SHOCKBENCH_CALIBRATION, fitted) != 0) return 3;
     sb_node_init(&node, &core, on_send, on_persist, 0);
+    sb_uds_init(&uds, &node, (const uint8_t *)version, (uint8_t)(sizeof version - 1));
     while (scanf("%1s", cmd) == 1) {
         if (cmd[0] == 'F') {
             if (scanf("%u %u %u", &id, &flags, &len) != 3 || len > 8) return 2;
@@ -95,6 +101,20 @@ int main(void) {
         } else if (cmd[0] == 'C') {
             if (scanf("%d", &arg) != 1) return 2;
             sb_node_clear_dtcs(&node, arg);
+        } else if (cmd[0] == 'U') {
+            static uint8_t req[64], resp[4096];
+            unsigned functional, now_ms;
+            int n, r;
+            if (scanf("%u %u %u", &functional, &now_ms, &len) != 3 || len > 64) return 2;
+            for (k = 0; k < (int)len; k++) {
+                if (scanf("%u", &v) != 1) return 2;
+                req[k] = (uint8_t)v;
+            }
+            n = sb_uds_handle(&uds, req, (int)len, (int)functional, now_ms, resp,
+                              (int)sizeof resp);
+            printf("R %d", (int)uds.reset_requested);
+            for (r = 0; r < n; r++) printf(" %u", (unsigned)resp[r]);
+            printf("\n");
         } else if (cmd[0] == 'E') {
             sb_node_finish(&node);
             printf("S %u %u %u %u %u %u %u %u %u %u %u\n", (unsigned)node.frames_in,
@@ -123,8 +143,10 @@ def driver(tmp_path_factory: pytest.TempPathFactory) -> Path:
     for name in (HEADER_NAME, SOURCE_NAME):  # reproducible: no time of generation stamped
         assert not re.search(r"\d\d:\d\d:\d\d", (tmp / name).read_text()), name
     (tmp / "shockbench_calibration.h").write_text(calibration_to_c_header(CAL))
-    return build_driver(DRIVER.replace("@SOURCE@", str(tmp / SOURCE_NAME)), tmp, "node",
-                        include=tmp)
+    version = NodeDiagnostics(EcuNode(EcuCore(CAL), lambda m: None), EcuCore(CAL)) \
+        .software_version().decode("ascii")
+    source = DRIVER.replace("@SOURCE@", str(tmp / SOURCE_NAME)).replace("@VERSION@", version)
+    return build_driver(source, tmp, "node", include=tmp)
 
 
 # ---- scripts: ("F", can.Message) | ("I",) | ("C", index or -1) ---------------------------
@@ -190,6 +212,10 @@ def _lines(fitted: tuple[bool, ...], script: list[tuple]) -> str:
                        + " ".join(str(b) for b in data))
         elif item[0] == "I":
             out.append("I")
+        elif item[0] == "U":
+            _, functional, now_ms, req = item
+            out.append(f"U {int(functional)} {now_ms} {len(req)} "
+                       + " ".join(str(b) for b in req))
         else:
             out.append(f"C {item[1]}")
     out.append("E")
@@ -201,13 +227,23 @@ def _python(fitted: tuple[bool, bool, bool, bool], script: list[tuple]):
     core = EcuCore(CAL, fitted=fitted)
     sent: list[tuple[int, bytes]] = []
     saved: list[tuple[int, ...]] = []
+    responses: list[tuple[int, bytes]] = []
     node = EcuNode(core, lambda m: sent.append((m.arbitration_id, bytes(m.data))),
                    save_snapshot=saved.append, warn=lambda text: None)
+    diag = NodeDiagnostics(node, core)
+    clock = [0.0]
+    server = UdsServer(diag, clock_s=lambda: clock[0])
     for item in script:
         if item[0] == "F":
             node.on_frame(item[1])
         elif item[0] == "I":
             node.on_idle()
+        elif item[0] == "U":
+            _, functional, now_ms, req = item
+            clock[0] = now_ms / 1000.0
+            resp = server.handle(bytes(req), functional=functional) or b""
+            reset = -1 if diag.reset_requested is None else diag.reset_requested
+            responses.append((reset, resp))
         else:
             core.clear_dtcs(None if item[1] < 0 else item[1])
             node.dtcs_changed(core.dtc.status_bytes(), core.dtc.amber_lamp())
@@ -217,17 +253,19 @@ def _python(fitted: tuple[bool, bool, bool, bool], script: list[tuple]):
                 s["duplicate_frames"], s["resyncs"], *(s["errors"].get(k, 0) for k in ERROR_KINDS),
                 s["operation_cycles"]]
     assert set(s["errors"]) <= set(ERROR_KINDS), s["errors"]
-    return sent, saved, counters
+    return sent, saved, counters, responses
 
 
 def _c(driver: Path, fitted: tuple[bool, ...], script: list[tuple]):
     proc = subprocess.run([str(driver)], input=_lines(fitted, script), capture_output=True,
                           text=True, timeout=300)
     assert proc.returncode == 0 and not proc.stderr, proc.stderr[:2000]
-    sent, saved, counters = [], [], None
+    sent, saved, counters, responses = [], [], None, []
     for line in proc.stdout.splitlines():
         kind, *v = line.split()
-        if kind == "T":
+        if kind == "R":
+            responses.append((int(v[0]), bytes(int(b) for b in v[1:])))
+        elif kind == "T":
             sent.append((int(v[0]), bytes(int(b) for b in v[2:])))
         elif kind == "P":
             words = tuple(int(w) for w in v)
@@ -235,17 +273,21 @@ def _c(driver: Path, fitted: tuple[bool, ...], script: list[tuple]):
                 saved.append(words)
         else:
             counters = [int(x) for x in v]
-    return sent, saved, counters
+    return sent, saved, counters, responses
 
 
 def compare(driver: Path, fitted: tuple[bool, bool, bool, bool], script: list[tuple]):
-    want_sent, want_saved, want_counters = _python(fitted, script)
-    have_sent, have_saved, have_counters = _c(driver, fitted, script)
+    want_sent, want_saved, want_counters, want_responses = _python(fitted, script)
+    have_sent, have_saved, have_counters, have_responses = _c(driver, fitted, script)
+    requests = [item[3] for item in script if item[0] == "U"]
+    for req, a, b in zip(requests, have_responses, want_responses, strict=True):
+        assert a == b, f"request {bytes(req).hex()}: C {a}, Python {b}"
     assert have_counters == want_counters
     assert len(have_sent) == len(want_sent)
     for k, (a, b) in enumerate(zip(have_sent, want_sent, strict=True)):
         assert a == b, f"frame {k} of {len(want_sent)}: C {a}, Python {b}"
     assert have_saved == want_saved
+    compare.responses = want_responses  # type: ignore[attr-defined]
     return want_sent, want_counters
 
 
@@ -299,3 +341,75 @@ def test_faulty_frames_restarts_and_a_wrapping_tick_without_rr(driver) -> None:
     assert ticks > 0.99 * (4000 + 3000 + 4000)  # the three drives, gaps filled
     rr_status = codec.message("DAMPER_STATUS_RR").frame_id
     assert rr_status not in {fid for fid, _ in sent}
+
+
+def _battery(fl_damper: str, fl_e2e: str) -> list[tuple[bool, str]]:
+    """(functional, request hex): every service and sub-function, records present and not,
+    wrong lengths, unknown codes and DIDs, suppressed responses."""
+    physical = [
+        "1901FF", "190209", "1902FF", "190A", "1903", "1914", "1907", "19", "190A00",
+        f"1904{fl_damper}FF", f"1904{fl_damper}01", f"1904{fl_damper}02", f"1904{fl_e2e}FF",
+        f"1904{fl_damper}03", "1904123456FF", f"1906{fl_damper}FF", f"1906{fl_damper}04",
+        f"1906{fl_damper}05", f"1906{fl_damper}",
+        "22FD00", "22FD00FD01FD02FD03", "22FD10FD11FD12FD13FD20", "22FD30FD31FD32FD33",
+        "22F195", "22FE00", "22FD", "22FD00FD", "22FD14",
+        "3E00", "3E80", "3E01", "1002", "10", "1101", "1183", "1105", "AA", "8501",
+        "14123456", "14FFFF",
+    ]
+    extended = ["1003", "8502", "8501FFFFFF", "8502123456", "850201", "8503", "1083",
+                "8502", "1001"]  # back to the default session: the DTC setting on again
+    functional = ["AA", "1105", "1904123456FF", "8502", "3E80", "1901FF"]
+    return ([(False, r) for r in physical] + [(False, r) for r in extended]
+            + [(True, r) for r in functional])
+
+
+def test_uds_requests_answered_as_the_python_server(driver) -> None:
+    """c/shockbench_uds.h against ecu/uds_server.py over ecu/diagnostics.py, on the same
+    node state: the worn drive with the battery of requests before its first tick, while
+    the FL damper debounces, after its confirmation (freeze frames stored), with the DTC
+    setting off for 20 s (extended session), after an S3 timeout, a clear of one DTC by
+    UDS and of all, and in the next operation cycle."""
+    fl_damper = f"{dtc_code(DtcKind.DAMPER, 0):06X}"
+    fl_e2e = f"{dtc_code(DtcKind.FRAME_E2E, 0):06X}"
+    battery = _battery(fl_damper, fl_e2e)
+    worn = Scenario(road_class="C", speed_kph=80.0, duration_s=100.0, seed=5, model="full",
+                    sensor="mems", health=(0.5, 1.0, 1.0, 1.0))
+    frames = _drive(worn, 0, 1)
+    script: list[tuple] = []
+
+    def at(t_ms: int, requests: list[tuple[bool, str]]) -> None:
+        script.extend(("U", functional, t_ms, bytes.fromhex(r)) for functional, r in requests)
+
+    at(0, battery)  # before any frame
+    marks = {int(len(frames) * f): f for f in (0.2, 0.3, 0.5, 0.9)}
+    for k, m in enumerate(frames):
+        script.append(("F", m))
+        if k in marks:
+            t_ms = int(m.timestamp * 1000)
+            at(t_ms, battery)
+            if marks[k] == 0.3:  # DTC setting off until the S3 timeout 5 s after 0.5's
+                at(t_ms, [(False, "1003"), (False, "8502")])
+                for s in range(1, 5):
+                    at(t_ms + 4000 * s, [(False, "3E00")])  # keeps the session
+    t_end = int(frames[-1].timestamp * 1000)
+    at(t_end, battery)
+    at(t_end + 10_000, [(False, "8502"), (False, f"14{fl_damper}")] + battery)
+    at(t_end + 10_500, [(False, "14FFFFFF")] + battery)
+    # S3: a non-default session holds 4.9 s without a request, not 5.1 s
+    at(t_end + 20_000, [(False, "1003")])
+    at(t_end + 24_900, [(False, "8501")])  # still extended: positive
+    at(t_end + 30_000, [(False, "8501")])  # ended: 0x7F
+    again = Scenario(road_class="B", speed_kph=60.0, duration_s=15.0, seed=6, model="full",
+                     sensor="mems")
+    script += [("F", m) for m in _drive(again, 20_100, 2)]
+    at(t_end + 40_000, battery)
+    sent, _ = compare(driver, (True, True, True, True), script)
+    assert _confirmed_damper(sent, 0)
+    responses = dict(zip((k for k, item in enumerate(script) if item[0] == "U"),
+                         compare.responses, strict=True))  # type: ignore[attr-defined]
+    s3 = [responses[k][1] for k, item in enumerate(script)
+          if item[0] == "U" and item[2] in (t_end + 24_900, t_end + 30_000)]
+    assert s3 == [bytes.fromhex("C501"), bytes.fromhex("7F857F")]
+    first = [responses[k][1] for k, item in enumerate(script) if item[0] == "U"][:2]
+    # before the first tick every one of the 44 DTCs is testNotCompleted (a status bit set)
+    assert first[0] == bytes.fromhex("5901FF01002C")
