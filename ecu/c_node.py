@@ -34,6 +34,7 @@ static void sb_lib_tap(sb_core_t *core, const int16_t *body, const int16_t *whee
                        const uint8_t *fresh);
 #define SB_NODE_CORE_STEP sb_lib_tap
 #include "shockbench_node.h"
+#include "shockbench_uds.h"
 #include "shockbench.c"
 
 #define SB_LIB_OUT_MAX 12288 /* > 201 ticks x 48 frames, the most one frame can release */
@@ -47,6 +48,10 @@ typedef struct {
     long lost_out;
     sb_frame_t out[SB_LIB_OUT_MAX];
     int64_t out_speed_sum_q9_7[SB_LIB_OUT_MAX]; /* the tap's sum when the frame was sent */
+    sb_uds_t uds;
+    uint8_t version[64];
+    uint8_t persist_pending;
+    int64_t words[SB_NVM_WORDS]; /* the memory as last persisted */
 } sb_lib_node_t;
 
 /* Sums the speed each step is given, notes the corners with a valid sample, steps. */
@@ -70,14 +75,52 @@ static void sb_lib_send(void *ctx, const sb_frame_t *f) {
     }
 }
 
-unsigned long sb_lib_node_size(void) { return (unsigned long)sizeof(sb_lib_node_t); }
+static void sb_lib_persist(void *ctx, const sb_core_t *core) {
+    sb_lib_node_t *x = (sb_lib_node_t *)ctx;
+    sb_nvm_store_words(&core->dtc, &core->ff, x->words);
+    x->persist_pending = 1;
+}
 
-int sb_lib_node_init(sb_lib_node_t *x, const uint8_t *fitted) {
-    int rc;
+unsigned long sb_lib_node_size(void) { return (unsigned long)sizeof(sb_lib_node_t); }
+long sb_lib_nvm_words(void) { return SB_NVM_WORDS; }
+
+/* A node on a fresh memory (n_words 0) or on stored words; returns sb_core_init_from_words'
+   result (0; > 0 or -1: the words were refused and the memory is fresh; <= -10: the
+   calibration). persist 0: no persistence. */
+long sb_lib_node_init(sb_lib_node_t *x, const uint8_t *fitted, const int64_t *words,
+                      long n_words, int persist, const uint8_t *version, int version_len) {
+    long rc;
+    int k;
     sb_zero_bytes(x, sizeof *x);
-    rc = sb_core_init(&x->core, &SHOCKBENCH_CALIBRATION, fitted);
-    sb_node_init(&x->node, &x->core, sb_lib_send, 0, x);
+    if (n_words > 0) {
+        rc = sb_core_init_from_words(&x->core, &SHOCKBENCH_CALIBRATION, fitted, words, n_words);
+    } else {
+        rc = sb_core_init(&x->core, &SHOCKBENCH_CALIBRATION, fitted);
+        if (rc != 0) rc -= 10;
+    }
+    sb_node_init(&x->node, &x->core, sb_lib_send, persist ? sb_lib_persist : 0, x);
+    if (version_len > 64) version_len = 64;
+    for (k = 0; k < version_len; k++) x->version[k] = version[k];
+    sb_uds_init(&x->uds, &x->node, x->version, (uint8_t)version_len);
     return rc;
+}
+
+/* One UDS request: the response into resp (its length, 0 for none); the frames a clear
+   sends are in x->out[0..sb_lib_node_n_out). */
+int sb_lib_node_uds(sb_lib_node_t *x, const uint8_t *req, int len, int functional,
+                    uint32_t now_ms, uint8_t *resp, int cap) {
+    x->n_out = 0;
+    return sb_uds_handle(&x->uds, req, len, functional, now_ms, resp, cap);
+}
+
+long sb_lib_node_n_out(const sb_lib_node_t *x) { return x->n_out; }
+int sb_lib_node_reset_requested(const sb_lib_node_t *x) { return x->uds.reset_requested; }
+
+/* The memory words of the last persist, once (0 when nothing was persisted since). */
+const int64_t *sb_lib_node_take_persisted(sb_lib_node_t *x) {
+    if (!x->persist_pending) return 0;
+    x->persist_pending = 0;
+    return x->words;
 }
 
 /* Each call starts an empty output list; the frames sent are then in x->out[0..n_out). */
@@ -140,8 +183,21 @@ class _Frame(ctypes.Structure):
 def _load(calibration: Any) -> ctypes.CDLL:
     lib = ctypes.CDLL(str(build_library(calibration, node=True)))
     lib.sb_lib_node_size.restype = ctypes.c_ulong
-    lib.sb_lib_node_init.argtypes = [ctypes.c_void_p, ctypes.c_char_p]
-    lib.sb_lib_node_init.restype = ctypes.c_int
+    lib.sb_lib_node_init.argtypes = [ctypes.c_void_p, ctypes.c_char_p,
+                                     ctypes.POINTER(ctypes.c_int64), ctypes.c_long,
+                                     ctypes.c_int, ctypes.c_char_p, ctypes.c_int]
+    lib.sb_lib_node_init.restype = ctypes.c_long
+    lib.sb_lib_nvm_words.restype = ctypes.c_long
+    lib.sb_lib_node_uds.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_int,
+                                    ctypes.c_int, ctypes.c_uint32, ctypes.c_char_p,
+                                    ctypes.c_int]
+    lib.sb_lib_node_uds.restype = ctypes.c_int
+    lib.sb_lib_node_n_out.argtypes = [ctypes.c_void_p]
+    lib.sb_lib_node_n_out.restype = ctypes.c_long
+    lib.sb_lib_node_reset_requested.argtypes = [ctypes.c_void_p]
+    lib.sb_lib_node_reset_requested.restype = ctypes.c_int
+    lib.sb_lib_node_take_persisted.argtypes = [ctypes.c_void_p]
+    lib.sb_lib_node_take_persisted.restype = ctypes.POINTER(ctypes.c_int64)
     lib.sb_lib_node_frame.argtypes = [ctypes.c_void_p, ctypes.c_uint32, ctypes.c_uint8,
                                       ctypes.c_uint8, ctypes.c_char_p]
     for name in ("sb_lib_node_frame", "sb_lib_node_idle", "sb_lib_node_finish"):
@@ -157,22 +213,43 @@ def _load(calibration: Any) -> ctypes.CDLL:
     return lib
 
 
+class StoredWordsRefused(ValueError):
+    """The C refused the stored memory words (it started on a fresh memory)."""
+
+
 class CNode:
-    """The C ECU (node and core, fresh event memory, default DTC and monitor parameters)
-    with EcuNode's interface; `send` gets every frame it transmits."""
+    """The C ECU (node, core and UDS server; default DTC and monitor parameters) with
+    EcuNode's interface; `send` gets every frame it transmits, `save_snapshot` (if given)
+    every changed memory in `EcuCore.dtc_snapshot()`'s words. `snapshot`: start on stored
+    words (StoredWordsRefused, after which the node runs on a fresh memory, if the C
+    refuses them)."""
 
     def __init__(self, calibration: Any, send: Callable[[can.Message], None],
-                 fitted: tuple[bool, bool, bool, bool] = (True, True, True, True)) -> None:
+                 fitted: tuple[bool, bool, bool, bool] = (True, True, True, True),
+                 save_snapshot: Callable[[tuple[int, ...]], None] | None = None,
+                 snapshot: tuple[int, ...] | None = None, version: bytes = b"",
+                 warn: Callable[[str], None] | None = None) -> None:
         self._lib = _load(calibration)
         self._x = ctypes.create_string_buffer(int(self._lib.sb_lib_node_size()))
-        rc = self._lib.sb_lib_node_init(self._x, bytes(int(bool(f)) for f in fitted))
-        if rc != 0:
-            raise CCoreError(f"the C core refused the calibration (sb_est_init {rc})")
+        self._n_words = int(self._lib.sb_lib_nvm_words())
+        words = (ctypes.c_int64 * max(1, len(snapshot or ())))(*(snapshot or ()))
+        rc = self._lib.sb_lib_node_init(self._x, bytes(int(bool(f)) for f in fitted), words,
+                                        len(snapshot or ()), int(save_snapshot is not None),
+                                        version, len(version))
+        if rc <= -10:
+            raise CCoreError(f"the C core refused the calibration (sb_est_init {rc + 10})")
         self._out = self._lib.sb_lib_node_out(self._x)
         self._out_speed_sum = self._lib.sb_lib_node_out_speed_sum(self._x)
         self._sending_speed_sum: int | None = None  # while `send` runs: the sum at that frame
         self.send = send
+        self.save_snapshot = save_snapshot
+        self.last_snapshot: tuple[int, ...] | None = None
         self.fitted = tuple(bool(f) for f in fitted)
+        self.warn = warn or (lambda text: None)
+        self.refused_words = rc if rc != 0 else None
+        if rc != 0:
+            raise StoredWordsRefused(f"the C refused the stored memory (sb_nvm_load_words "
+                                     f"{'length' if rc == -1 else f'word {rc}'})")
 
     @classmethod
     def from_core(cls, core: EcuCore, send: Callable[[can.Message], None]) -> CNode:
@@ -199,6 +276,16 @@ class CNode:
         finally:
             self._sending_speed_sum = None
 
+    def _persist(self) -> None:
+        if self.save_snapshot is None:
+            return
+        words = self._lib.sb_lib_node_take_persisted(self._x)
+        if words:
+            snapshot = tuple(words[:self._n_words])
+            if snapshot != self.last_snapshot:  # as EcuNode._persist: a changed memory only
+                self.save_snapshot(snapshot)
+                self.last_snapshot = snapshot
+
     def on_frame(self, msg: can.Message) -> None:
         flags = ((_FLAG_REMOTE if msg.is_remote_frame else 0)
                  | (_FLAG_ERROR if msg.is_error_frame else 0)
@@ -208,12 +295,28 @@ class CNode:
             data = data[:8] + b"\0"  # wrong length either way, counted as such
         self._emit(self._lib.sb_lib_node_frame(self._x, msg.arbitration_id, flags,
                                                min(len(data), 9), data))
+        self._persist()
 
     def on_idle(self) -> None:
         self._emit(self._lib.sb_lib_node_idle(self._x))
+        self._persist()
 
     def finish(self) -> None:
         self._emit(self._lib.sb_lib_node_finish(self._x))
+        self._persist()
+
+    def uds(self, request: bytes, functional: bool, now_ms: int) -> bytes | None:
+        """The C server's response to one request (None: none); a clear's frames are sent."""
+        resp = ctypes.create_string_buffer(4096)
+        n = self._lib.sb_lib_node_uds(self._x, request, len(request), int(functional),
+                                      now_ms & 0xFFFFFFFF, resp, len(resp))
+        self._emit(self._lib.sb_lib_node_n_out(self._x))
+        self._persist()
+        return resp.raw[:n] if n > 0 else None
+
+    def reset_requested(self) -> int | None:
+        r = int(self._lib.sb_lib_node_reset_requested(self._x))
+        return None if r < 0 else r
 
     def _counters(self) -> list[int]:
         v = (ctypes.c_int64 * 17)()
@@ -243,3 +346,20 @@ class CNode:
             "errors": {k: v[6 + i] for i, k in enumerate(ERROR_KINDS) if v[6 + i]},
             "operation_cycles": v[10],
         }
+
+
+class CUdsServer:
+    """`ecu.uds_server.UdsServer`'s interface over the C node's server (for
+    `ecu.uds_transport.UdsEndpoint`); `target.reset_requested` as NodeDiagnostics has it."""
+
+    def __init__(self, node: CNode, clock_s: Callable[[], float]) -> None:
+        self.node = node
+        self.clock_s = clock_s
+        self.target = self
+
+    @property
+    def reset_requested(self) -> int | None:
+        return self.node.reset_requested()
+
+    def handle(self, request: bytes, functional: bool = False) -> bytes | None:
+        return self.node.uds(bytes(request), functional, int(self.clock_s() * 1000))

@@ -13,7 +13,7 @@ from ecu.uds_server import DID_CYCLE_TIME, DID_DAMPER_STATUS, DID_LOAD, DID_SENS
 
 __all__ = ["NodeDiagnostics", "cycle_time_bytes", "damper_status_bytes",
            "fault_detection_counter", "load_status_bytes", "sensor_counts_bytes",
-           "snapshot_record_data"]
+           "snapshot_record_data", "software_version_bytes"]
 
 FDC_FAILED = 127  # ISO 14229-1 DTCFaultDetectionCounter at the failed threshold
 FDC_PASSED = -128  # ... at the passed threshold
@@ -25,6 +25,15 @@ def fault_detection_counter(counter_s16: int, fail_threshold: int, pass_threshol
     if counter_s16 >= 0:
         return min(FDC_FAILED, counter_s16 * FDC_FAILED // fail_threshold)
     return max(FDC_PASSED, -((-counter_s16) * -FDC_PASSED // -pass_threshold))
+
+
+def software_version_bytes() -> bytes:
+    """DID 0xF195: "shockbench <installed version>" in ASCII."""
+    try:
+        version = metadata.version("shockbench")
+    except metadata.PackageNotFoundError:
+        version = "unknown"
+    return f"shockbench {version}".encode("ascii")
 
 
 def _clip(value: int, top: int) -> int:
@@ -86,11 +95,7 @@ class NodeDiagnostics:
         self.dtc = core.dtc
         self.estimator = core.estimator
         self.reset_requested: int | None = None  # ECUReset type, for the owner to perform
-        try:
-            version = metadata.version("shockbench")
-        except metadata.PackageNotFoundError:
-            version = "unknown"
-        self._version = f"shockbench {version}".encode("ascii")
+        self._version = software_version_bytes()
 
     def dtc_codes(self) -> tuple[int, ...]:
         return DTC_CODES

@@ -11,11 +11,18 @@ from __future__ import annotations
 
 from collections import deque
 from collections.abc import Callable
+from typing import Protocol
 
 import can
 import isotp
 
-from ecu.uds_server import NRC, UdsServer
+from ecu.uds_server import NRC
+
+
+class RequestHandler(Protocol):
+    """What the endpoint serves: `ecu.uds_server.UdsServer`, or `ecu.c_node.CUdsServer`."""
+
+    def handle(self, request: bytes, functional: bool = False) -> bytes | None: ...
 
 __all__ = ["DIAGNOSTIC_IDS", "FUNCTIONAL_ID", "PADDING", "REQUEST_ID", "RESPONSE_ID", "UdsEndpoint",
            "check_ids", "isotp_params"]
@@ -52,7 +59,7 @@ def isotp_params() -> dict[str, object]:
 class UdsEndpoint:
     """The server behind its transport; `accepts` / `on_frame` take the bus frames for it."""
 
-    def __init__(self, server: UdsServer, send: Callable[[can.Message], None],
+    def __init__(self, server: RequestHandler, send: Callable[[can.Message], None],
                  request_id: int = REQUEST_ID, response_id: int = RESPONSE_ID,
                  functional_id: int | None = FUNCTIONAL_ID,
                  warn: Callable[[str], None] | None = None) -> None:

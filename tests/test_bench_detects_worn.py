@@ -8,6 +8,7 @@ import json
 import subprocess
 from pathlib import Path
 
+from tests.c_build import needs_cc
 from tests.test_bus import clean_can_env, use_loopback_bus  # noqa: F401
 from tools.cmd_bench import SHOCKBENCH_CMD
 from tools.dashboard.dtc import dtc_text
@@ -17,19 +18,23 @@ CONFIRMED_DTC = 0x08
 WARNING_INDICATOR = 0x80
 
 
+def _bench(run_dir: Path, *extra: str) -> dict:
+    proc = subprocess.run(
+        [*SHOCKBENCH_CMD, "bench", "--plain", "--json", "--road", "C", "--speed-kph", "80",
+         "--duration-s", "120", "--health", "FL=0.7", "--speedup", "10",
+         "--run-dir", str(run_dir), *extra],
+        cwd=REPO, capture_output=True, text=True, timeout=240,
+    )
+    assert proc.returncode == 0, proc.stderr
+    return json.loads(proc.stdout)  # type: ignore[no-any-return]
+
+
 def test_bench_confirms_worn_front_left(clean_can_env, monkeypatch, tmp_path) -> None:  # noqa: F811
     from ecu.core.dtc import DtcKind, dtc_code
 
     use_loopback_bus(monkeypatch)
     run_dir = tmp_path / "run"
-    proc = subprocess.run(
-        [*SHOCKBENCH_CMD, "bench", "--plain", "--json", "--road", "C", "--speed-kph", "80",
-         "--duration-s", "120", "--health", "FL=0.7", "--speedup", "10",
-         "--run-dir", str(run_dir)],
-        cwd=REPO, capture_output=True, text=True, timeout=240,
-    )
-    assert proc.returncode == 0, proc.stderr
-    summary = json.loads(proc.stdout)
+    summary = _bench(run_dir)
 
     scenario = summary["scenario"]
     assert (scenario["road"], scenario["speed_kph"], scenario["speed_profile"]) == ("C", 80.0, None)
@@ -61,3 +66,22 @@ def test_bench_confirms_worn_front_left(clean_can_env, monkeypatch, tmp_path) ->
     assert any("+confirmedDTC" in line and "+warningIndicatorRequested" in line
                for line in fl_lines), fl_lines
     assert "summary: FL WORN" in dash
+
+
+@needs_cc
+def test_the_c_firmware_on_the_bench_gives_the_python_result(clean_can_env, monkeypatch,  # noqa: F811
+                                                              tmp_path) -> None:
+    """`shockbench bench --ecu-firmware c`: the ECU process runs the C node, core and UDS
+    server (ecu.c_node). Same drive as above: the same summary (corners, DTCs, the UDS
+    tester's read-back with its freeze frame) and the same stored memory, word for word."""
+    from ecu.dtc_store import load_snapshot
+
+    use_loopback_bus(monkeypatch)
+    python = _bench(tmp_path / "python")
+    c = _bench(tmp_path / "c", "--ecu-firmware", "c")
+    assert (python.pop("ecu_firmware"), c.pop("ecu_firmware")) == ("python", "c")
+    python.pop("wall_s"), c.pop("wall_s")
+    assert c == python
+    assert c["corners"]["FL"]["service_damper"] and c["uds"]["dtcs_failed"]
+    stored = [load_snapshot(tmp_path / run / "dtc.json").snapshot for run in ("python", "c")]
+    assert stored[0] is not None and stored[1] == stored[0]

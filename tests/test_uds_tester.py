@@ -32,6 +32,7 @@ from ecu.dtc_store import load_snapshot, save_snapshot
 from ecu.node import EcuNode
 from ecu.uds_server import UdsServer
 from ecu.uds_transport import FUNCTIONAL_ID, REQUEST_ID, RESPONSE_ID, UdsEndpoint
+from tests.c_build import needs_cc
 from tests.test_bus import clean_can_env, use_loopback_bus  # noqa: F401
 from tests.test_processes import (
     REPO,
@@ -227,10 +228,12 @@ def _diag(*argv: str, timeout_s: float = 30) -> subprocess.CompletedProcess[str]
                           text=True, timeout=timeout_s)
 
 
+@pytest.mark.parametrize("firmware", ["python", pytest.param("c", marks=needs_cc)])
 def test_diag_processes_read_and_clear_the_ecus_persisted_dtc(
-        clean_can_env, monkeypatch, tmp_path: Path) -> None:  # noqa: F811
+        clean_can_env, monkeypatch, tmp_path: Path, firmware: str) -> None:  # noqa: F811
     """`shockbench ecu` restores a memory with the FL service damper confirmed;
-    `shockbench diag` in other processes reads it, clears it; the clear survives a restart."""
+    `shockbench diag` in other processes reads it, clears it; the clear survives a restart.
+    With `--firmware c` the ECU is the C node, core and UDS server (ecu.c_node)."""
 
     store = tmp_path / "dtc.json"
     seeded = DtcManager()
@@ -240,7 +243,8 @@ def test_diag_processes_read_and_clear_the_ecus_persisted_dtc(
     procs: dict[str, subprocess.Popen[bytes]] = {}
     try:
         start_bus(port, procs, tmp_path / "bus.log")
-        procs["ecu"] = spawn(["ecu", "--dtc-store", str(store)], tmp_path / "ecu.log")
+        procs["ecu"] = spawn(["ecu", "--dtc-store", str(store), "--firmware", firmware],
+                             tmp_path / "ecu.log")
         wait_for(tmp_path / "ecu.log", "running on", procs["ecu"], 20)
         r = _diag("dtcs", "--json", "--counters", "--freeze-frames")
         assert r.returncode == 0, r.stderr

@@ -65,6 +65,9 @@ def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
                         help="ECU calibration (passed to `shockbench ecu`)")
     parser.add_argument("--dtc-store", type=Path, default=None, metavar="FILE",
                         help="ECU DTC memory file (default: a fresh one in the run directory)")
+    parser.add_argument("--ecu-firmware", choices=("python", "c"), default="python",
+                        help="the ECU's firmware (passed to `shockbench ecu --firmware`): "
+                        "python (default) or c, the C of c/ compiled here")
     parser.add_argument("--run-dir", type=Path, default=None, metavar="DIR",
                         help="keep child logs here (default: a temporary directory)")
     parser.add_argument("--timeout-s", type=float, default=None, metavar="S",
@@ -291,6 +294,8 @@ def run(args: argparse.Namespace) -> int:
             ecu_argv = ["ecu", "--dtc-store", str(args.dtc_store or run_dir / "dtc.json")]
             if args.calibration is not None:
                 ecu_argv += ["--calibration", str(args.calibration)]
+            if args.ecu_firmware != "python":
+                ecu_argv += ["--firmware", args.ecu_firmware]
             children.append(Child("ecu", ecu_argv, run_dir, env))
             children[-1].wait_for_line("running on", READY_TIMEOUT_S, stop)
             if not args.no_dash:
@@ -347,6 +352,7 @@ def run(args: argparse.Namespace) -> int:
         return status
     summary = listener.summary()
     summary["uds"] = uds_readback
+    summary["ecu_firmware"] = args.ecu_firmware
     summary["scenario"] = {"road": scenario.road_class, "speed_kph": scenario.speed_kph,
                            "speed_profile": scenario.speed_profile,
                            "duration_s": scenario.duration_s,

@@ -69,6 +69,10 @@ def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument("--no-uds", action="store_true",
                         help="no diagnostic server (UDS on ISO-TP)")
     add_corners_argument(parser)
+    parser.add_argument("--firmware", choices=("python", "c"), default="python",
+                        help="python (default): ecu/core, ecu/node.py and ecu/uds_server.py; "
+                        "c: the C firmware of c/ (node, core and UDS server, compiled here "
+                        "with the machine's C compiler), the same frames and responses")
     canbus.add_bus_arguments(parser)
     parser.set_defaults(run=run)
     return parser
@@ -122,19 +126,24 @@ class SnapshotStore:
         save_snapshot(self.path, snapshot)
 
 
-def build_core(args: argparse.Namespace, snapshot: tuple[int, ...] | None) -> Any:
-    """EcuCore from the calibration (integration point with ecu/core)."""
+def _calibration(args: argparse.Namespace) -> Any:
     try:
         from ecu.calibration_io import load_calibration
-        from ecu.core.pipeline import EcuCore
     except ImportError as err:
         raise CliError(f"the ECU core is not available ({err})") from None
     if args.calibration is not None and not args.calibration.is_file():
         raise CliError(f"--calibration {args.calibration}: no such file")
     try:
-        calibration = load_calibration(args.calibration)
+        return load_calibration(args.calibration)
     except (ValueError, KeyError, OSError) as err:
         raise CliError(f"calibration {args.calibration or 'default'}: {err}") from None
+
+
+def build_core(args: argparse.Namespace, snapshot: tuple[int, ...] | None) -> Any:
+    """EcuCore from the calibration (integration point with ecu/core)."""
+    calibration = _calibration(args)
+    from ecu.core.pipeline import EcuCore
+
     fitted = parse_corners(getattr(args, "corners", None))
     try:
         return EcuCore(calibration, dtc_snapshot=snapshot, fitted=fitted)
@@ -157,11 +166,44 @@ def core_from_store(args: argparse.Namespace, store: SnapshotStore | None,
         return build_core(args, snapshot)
     except StoredMemoryRejected as err:
         assert store is not None
-        kept = store.path.with_name(store.path.name + ".rejected")
-        os.replace(store.path, kept)
-        print(f"shockbench ecu: warning: DTC memory {store.path} does not fit this ECU "
-              f"({err}); kept as {kept}, starting with a cleared memory", file=sys.stderr)
+        _keep_rejected(store, str(err))
         return build_core(args, None)
+
+
+def _keep_rejected(store: SnapshotStore, why: str) -> None:
+    kept = store.path.with_name(store.path.name + ".rejected")
+    os.replace(store.path, kept)
+    print(f"shockbench ecu: warning: DTC memory {store.path} does not fit this ECU "
+          f"({why}); kept as {kept}, starting with a cleared memory", file=sys.stderr)
+
+
+def c_node_from_store(args: argparse.Namespace, store: SnapshotStore | None,
+                      snapshot: tuple[int, ...] | None) -> Any:
+    """The C firmware (ecu.c_node.CNode) on the stored memory; words it refuses are moved
+    aside as `core_from_store` does, and it runs on a cleared memory."""
+    from ecu.c_core import CCoreError
+    from ecu.c_node import CNode
+    from ecu.diagnostics import software_version_bytes
+
+    calibration = _calibration(args)
+    try:
+        node = CNode(calibration, lambda msg: None, parse_corners(getattr(args, "corners", None)),
+                     save_snapshot=store.save if store else None, snapshot=snapshot,
+                     version=software_version_bytes(),
+                     warn=lambda text: print(f"shockbench ecu: {text}", file=sys.stderr))
+    except CCoreError as err:
+        raise CliError(f"--firmware c: {err}") from None
+    if node.refused_words is not None and store is not None:
+        _keep_rejected(store, f"the C firmware refused it ({node.refused_words})")
+    return node
+
+
+def firmware_from_store(args: argparse.Namespace, store: SnapshotStore | None,
+                        snapshot: tuple[int, ...] | None) -> Any:
+    """--firmware python: the core (`core_from_store`); c: the C node (`c_node_from_store`)."""
+    if getattr(args, "firmware", "python") == "c":
+        return c_node_from_store(args, store, snapshot)
+    return core_from_store(args, store, snapshot)
 
 
 def build_uds(node: EcuNode, core: Any, send: Any, args: argparse.Namespace) -> Any:
@@ -175,11 +217,23 @@ def build_uds(node: EcuNode, core: Any, send: Any, args: argparse.Namespace) -> 
                        warn=node.warn)
 
 
-def attach(core: Any, bus: Any, store: SnapshotStore | None,
-           args: argparse.Namespace) -> tuple[EcuNode, Any]:
-    """The node around `core` on `bus`, and its UDS endpoint (None with --no-uds)."""
-    node = EcuNode(core, bus.send, save_snapshot=store.save if store else None)
-    return node, None if args.no_uds else build_uds(node, core, bus.send, args)
+def attach(firmware: Any, bus: Any, store: SnapshotStore | None,
+           args: argparse.Namespace) -> tuple[Any, Any]:
+    """The node around the core `firmware` (or the C node itself) on `bus`, and its UDS
+    endpoint (None with --no-uds)."""
+    from ecu.c_node import CNode, CUdsServer
+
+    if isinstance(firmware, CNode):
+        firmware.send = bus.send
+        if args.no_uds:
+            return firmware, None
+        from ecu.uds_transport import UdsEndpoint
+
+        return firmware, UdsEndpoint(CUdsServer(firmware, time.monotonic), bus.send,
+                                     args.uds_request_id, args.uds_response_id,
+                                     FUNCTIONAL_ID, warn=firmware.warn)
+    node = EcuNode(firmware, bus.send, save_snapshot=store.save if store else None)
+    return node, None if args.no_uds else build_uds(node, firmware, bus.send, args)
 
 
 def _summed(summaries: list[dict[str, Any]]) -> dict[str, Any]:
@@ -210,7 +264,7 @@ def run(args: argparse.Namespace) -> int:
             snapshot = store.load()
         except (ValueError, OSError) as err:
             raise CliError(f"DTC store {path}: {err}") from None
-    core = core_from_store(args, store, snapshot)
+    core = firmware_from_store(args, store, snapshot)
     uds_ids = () if args.no_uds else (args.uds_request_id, FUNCTIONAL_ID)
     if not args.no_uds:
         try:
@@ -239,7 +293,8 @@ def run(args: argparse.Namespace) -> int:
                     if reset_type is not None:  # ECUReset: the response has gone out
                         node.finish()
                         earlier.append((node.summary(), diag.summary()))
-                        core = core_from_store(args, store, store.load() if store else None)
+                        core = firmware_from_store(args, store,
+                                                   store.load() if store else None)
                         node, diag = attach(core, bus, store, args)
                         print(f"shockbench ecu: ECUReset {reset_type:#04x}: restarted, DTC "
                               f"memory {'from ' + str(store.path) if store else 'cleared'}",
