@@ -213,16 +213,12 @@ def _load(calibration: Any) -> ctypes.CDLL:
     return lib
 
 
-class StoredWordsRefused(ValueError):
-    """The C refused the stored memory words (it started on a fresh memory)."""
-
-
 class CNode:
     """The C ECU (node, core and UDS server; default DTC and monitor parameters) with
     EcuNode's interface; `send` gets every frame it transmits, `save_snapshot` (if given)
     every changed memory in `EcuCore.dtc_snapshot()`'s words. `snapshot`: start on stored
-    words (StoredWordsRefused, after which the node runs on a fresh memory, if the C
-    refuses them)."""
+    words; if the C refuses them, it runs on a fresh memory and `refused_words` holds
+    sb_nvm_load_words' result (-1: the length, else the index of the first bad word)."""
 
     def __init__(self, calibration: Any, send: Callable[[can.Message], None],
                  fitted: tuple[bool, bool, bool, bool] = (True, True, True, True),
@@ -246,10 +242,7 @@ class CNode:
         self.last_snapshot: tuple[int, ...] | None = None
         self.fitted = tuple(bool(f) for f in fitted)
         self.warn = warn or (lambda text: None)
-        self.refused_words = rc if rc != 0 else None
-        if rc != 0:
-            raise StoredWordsRefused(f"the C refused the stored memory (sb_nvm_load_words "
-                                     f"{'length' if rc == -1 else f'word {rc}'})")
+        self.refused_words: int | None = int(rc) if rc != 0 else None
 
     @classmethod
     def from_core(cls, core: EcuCore, send: Callable[[can.Message], None]) -> CNode:

@@ -10,12 +10,13 @@ import pytest
 
 from ecu.calibration_io import load_calibration
 from ecu.core.debug import DebugCore
-from ecu.core.dtc import TF, DtcKind, dtc_code, dtc_index
+from ecu.core.dtc import DTC_CODES, TF, DtcKind, dtc_code, dtc_index
 from ecu.core.freeze_frame import FIRST, LATEST, FreezeFrames
 from ecu.core.pipeline import DTC_SNAPSHOT_WORDS, CoreInput, EcuCore
 from ecu.diagnostics import NodeDiagnostics
 from ecu.node import EcuNode
 from ecu.uds_server import UdsServer
+from tests.c_build import needs_cc
 
 CAL = load_calibration()
 STUCK_FL_BODY = dtc_index(DtcKind.BODY_STUCK, 0)
@@ -197,6 +198,40 @@ def test_the_ecu_moves_a_stored_memory_that_does_not_fit_aside(tmp_path, capsys)
     assert load_snapshot(tmp_path / "dtc.json.rejected").snapshot == short
     err = capsys.readouterr().err
     assert "does not fit this ECU" in err and "dtc.json.rejected" in err
+
+
+@needs_cc
+def test_the_c_firmware_moves_a_memory_it_refuses_aside(tmp_path, capsys) -> None:
+    """`shockbench ecu --firmware c`: the same for words the C refuses (here one word
+    short), and a memory it accepts restores the Python's status bytes."""
+    import argparse
+
+    from ecu.dtc_store import load_snapshot, save_snapshot
+    from tools.cmd_ecu import SnapshotStore, c_node_from_store
+
+    args = argparse.Namespace(calibration=None, corners=None)
+    store = SnapshotStore(tmp_path / "dtc.json")
+    core = EcuCore(CAL)
+    Drive(core).run(300, fl_body_stuck=True)  # a failed sensor DTC with its freeze frame
+    assert core.freeze.record(STUCK_FL_BODY, FIRST) is not None
+    save_snapshot(store.path, core.dtc_snapshot()[:-1])
+    node = c_node_from_store(args, store, store.load())
+    assert node.refused_words == -1  # the length
+    assert not store.path.exists()
+    assert load_snapshot(tmp_path / "dtc.json.rejected").snapshot == core.dtc_snapshot()[:-1]
+    assert "does not fit this ECU" in capsys.readouterr().err
+    save_snapshot(store.path, core.dtc_snapshot())
+    node = c_node_from_store(args, store, store.load())
+    assert node.refused_words is None and store.path.exists()
+    restored = EcuCore(CAL, core.dtc_snapshot())  # the Python on the same words
+    want = bytes.fromhex("5902FF") + b"".join(
+        code.to_bytes(3, "big") + bytes((st,))
+        for code, st in zip(DTC_CODES, restored.dtc.status_bytes(), strict=True) if st)
+    assert node.uds(bytes.fromhex("1902FF"), False, 0) == want
+    code = dtc_code(DtcKind.BODY_STUCK, 0).to_bytes(3, "big")
+    record = node.uds(bytes.fromhex("1904") + code + b"\x01", False, 0)
+    assert record is not None and record[:5] == bytes.fromhex("5904") + code  # first record
+    assert record[6:8] == b"\x01\x04"  # stored: record 1, four DIDs
 
 
 def test_with_dtc_setting_off_a_stuck_sensor_stores_nothing_until_it_is_on_again() -> None:
