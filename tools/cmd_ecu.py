@@ -221,9 +221,9 @@ def attach(firmware: Any, bus: Any, store: SnapshotStore | None,
            args: argparse.Namespace) -> tuple[Any, Any]:
     """The node around the core `firmware` (or the C node itself) on `bus`, and its UDS
     endpoint (None with --no-uds)."""
-    from ecu.c_node import CNode, CUdsServer
+    if getattr(args, "firmware", "python") == "c":  # firmware: an ecu.c_node.CNode
+        from ecu.c_node import CUdsServer
 
-    if isinstance(firmware, CNode):
         firmware.send = bus.send
         if args.no_uds:
             return firmware, None
