@@ -15,7 +15,8 @@
  *   SB_NODE_SPEED_STALE_TICKS) and RIDE_HEIGHT values (0 when older than 1 s; fresh on the
  *   first step after a valid frame, per corner where SENSOR_STATUS is 0 and the value is not
  *   at a 12-bit limit). A frame of a wrong length, a failed E2E check (CRC, counter repeated
- *   or out of sequence) or a remote frame is counted by kind and not used.
+ *   or out of sequence), a remote or an error frame is counted by kind and not used; 29-bit
+ *   ids and ids that are not the ECU's inputs are ignored.
  * - Output through `send`: DAMPER_STATUS_<C> of every fitted corner when tick % 20 == 0,
  *   DTC_REPORT of every DTC on the first step and when tick % 200 == 0, else of each DTC
  *   whose status changed; E2E protected with the stream's alive counter.
@@ -28,7 +29,8 @@
  *   reports every status and persists.
  *
  * Ticks are int64 (the Python's are unbounded). No allocation, no division, bounded loops:
- * a frame releases at most SB_NODE_MAX_GAP_TICKS + 1 ticks.
+ * a frame releases at most SB_NODE_MAX_GAP_TICKS + SB_NODE_WINDOW_TICKS ticks.
+ * c/shockbench_uds.h serves UDS on a node.
  */
 #ifndef SHOCKBENCH_NODE_H
 #define SHOCKBENCH_NODE_H
