@@ -340,15 +340,10 @@ static inline void sb_node_add_sample_(sb_node_t *n, int corner, uint16_t raw, i
         n->next_tick = tick;
     }
     if (n->has_newest && tick > n->newest_tick) {
-        /* the ticks this sample makes SB_NODE_WINDOW_TICKS old go first, so that the ring
-           holds only the window (the same order of steps as the Python's) */
-        while (n->next_tick <= tick - SB_NODE_WINDOW_TICKS) {
-            int64_t t = n->next_tick;
-            sb_node_slot_t *old = sb_node_slot_(n, t);
-            n->next_tick = t + 1;
-            sb_node_step_(n, t, old);
-            if (old) old->present = 0;
-        }
+        /* what this sample releases goes first (the ticks it makes SB_NODE_WINDOW_TICKS old,
+           then the complete ones before it), so that the ring holds only the window: the
+           same steps in the same order as the Python's, which stores the sample first */
+        sb_node_release_(n, 0, tick);
     }
     s = sb_node_slot_(n, tick);
     if (s == 0) {
