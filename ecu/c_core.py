@@ -163,6 +163,25 @@ def _load(path: Path) -> ctypes.CDLL:
     return lib
 
 
+def check_fresh_default(core: EcuCore, who: str, four_corners: bool) -> None:
+    """ValueError (naming `who`) unless `core` is a fresh EcuCore, which the C forms start
+    as: not stepped, its event memory as new, the default DTC, plausibility and ride-monitor
+    parameters, and (four_corners) every corner fitted."""
+    if (not isinstance(core, EcuCore) or core.estimator.ticks != 0
+            or (four_corners and not all(core.fitted))):
+        raise ValueError(f"{who} needs a fresh EcuCore: not stepped"
+                         + (", four fitted corners" if four_corners else "")
+                         + ", an event memory as new")
+    fresh = EcuCore(core.cal, fitted=core.fitted)
+    if core.dtc_snapshot() != fresh.dtc_snapshot():
+        raise ValueError(f"{who} needs a fresh EcuCore: an event memory as new")
+    if (core.dtc.config != fresh.dtc.config
+            or core.plausibility.params != fresh.plausibility.params
+            or core.ride_monitor.params != fresh.ride_monitor.params):
+        raise ValueError(f"{who}: only the default DTC, plausibility and ride-monitor "
+                         "configuration")
+
+
 class CEcu:
     """A fresh C core (every corner fitted, fresh event memory, default DTC and monitor
     parameters), stepped block by block; `run` continues where the last call stopped."""
@@ -182,16 +201,7 @@ class CEcu:
     def from_core(cls, core: EcuCore) -> CEcu:
         """A C core in the state of `core`, which must be fresh: not stepped, every corner
         fitted, its event memory as new (`BatchEcu.from_core` also copies a stored one)."""
-        fresh = EcuCore(core.cal)
-        if (not isinstance(core, EcuCore) or core.estimator.ticks != 0 or not all(core.fitted)
-                or core.dtc_snapshot() != fresh.dtc_snapshot()):
-            raise ValueError("CEcu.from_core needs a fresh EcuCore: not stepped, four fitted "
-                             "corners, an event memory as new")
-        if (core.dtc.config != fresh.dtc.config
-                or core.plausibility.params != fresh.plausibility.params
-                or core.ride_monitor.params != fresh.ride_monitor.params):
-            raise ValueError("CEcu.from_core: only the default DTC, plausibility and "
-                             "ride-monitor configuration")
+        check_fresh_default(core, "CEcu.from_core", four_corners=True)
         return cls(core.cal)
 
     def start_operation_cycle(self) -> None:

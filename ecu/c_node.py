@@ -18,7 +18,7 @@ from typing import Any
 
 import can
 
-from ecu.c_core import CCoreError, build_library
+from ecu.c_core import CCoreError, build_library, check_fresh_default
 from ecu.core.pipeline import EcuCore
 
 NODE_LOOP_C = r"""
@@ -248,14 +248,7 @@ class CNode:
     def from_core(cls, core: EcuCore, send: Callable[[can.Message], None]) -> CNode:
         """The C ECU of `core`'s calibration and variant coding; `core` must be fresh (not
         stepped, its event memory as new) with the default DTC and monitor parameters."""
-        fresh = EcuCore(core.cal, fitted=core.fitted)
-        if (not isinstance(core, EcuCore) or core.estimator.ticks != 0
-                or core.dtc_snapshot() != fresh.dtc_snapshot()
-                or core.dtc.config != fresh.dtc.config
-                or core.plausibility.params != fresh.plausibility.params
-                or core.ride_monitor.params != fresh.ride_monitor.params):
-            raise ValueError("CNode.from_core needs a fresh EcuCore (not stepped, an event "
-                             "memory as new) with the default DTC and monitor parameters")
+        check_fresh_default(core, "CNode.from_core", four_corners=False)
         return cls(core.cal, send, core.fitted)
 
     def _emit(self, n: int) -> None:

@@ -277,6 +277,8 @@ def _c(driver: Path, fitted: tuple[bool, ...], script: list[tuple]):
 
 
 def compare(driver: Path, fitted: tuple[bool, bool, bool, bool], script: list[tuple]):
+    """C against Python on `script`; returns the Python's frames sent, counters and UDS
+    (reset request, response) pairs, which the C's equal."""
     want_sent, want_saved, want_counters, want_responses = _python(fitted, script)
     have_sent, have_saved, have_counters, have_responses = _c(driver, fitted, script)
     requests = [item[3] for item in script if item[0] == "U"]
@@ -287,8 +289,7 @@ def compare(driver: Path, fitted: tuple[bool, bool, bool, bool], script: list[tu
     for k, (a, b) in enumerate(zip(have_sent, want_sent, strict=True)):
         assert a == b, f"frame {k} of {len(want_sent)}: C {a}, Python {b}"
     assert have_saved == want_saved
-    compare.responses = want_responses  # type: ignore[attr-defined]
-    return want_sent, want_counters
+    return want_sent, want_counters, want_responses
 
 
 def _confirmed_damper(sent: list[tuple[int, bytes]], corner: int) -> bool:
@@ -311,7 +312,7 @@ def test_a_worn_damper_confirmed_cleared_and_a_new_cycle(driver) -> None:
     again = Scenario(road_class="B", speed_kph=60.0, duration_s=15.0, seed=6, model="full",
                      sensor="mems")
     script += [("F", m) for m in _drive(again, 20_100, 2)]  # 100 ticks after the first
-    sent, counters = compare(driver, (True, True, True, True), script)
+    sent, counters, _ = compare(driver, (True, True, True, True), script)
     assert _confirmed_damper(sent, 0) and not _confirmed_damper(sent, 1)
     assert counters[-1] == 2  # two operation cycles
     assert counters[5] == 0  # the second drive's tick is ahead by less than a gap
@@ -333,7 +334,7 @@ def test_faulty_frames_restarts_and_a_wrapping_tick_without_rr(driver) -> None:
     script += _faulty(_drive(b, 64_536 - 1000, 2), rng)
     script += _faulty(_drive(a, 0, 3), rng)  # the plant restarted
     fitted = (True, True, True, False)
-    sent, counters = compare(driver, fitted, script)
+    sent, counters, _ = compare(driver, fitted, script)
     frames_in, _, ticks, late, duplicate, resyncs, not_data, length, crc, counter, cycles = \
         counters
     assert resyncs == 2 and cycles == 3
@@ -403,10 +404,10 @@ def test_uds_requests_answered_as_the_python_server(driver) -> None:
                      sensor="mems")
     script += [("F", m) for m in _drive(again, 20_100, 2)]
     at(t_end + 40_000, battery)
-    sent, _ = compare(driver, (True, True, True, True), script)
+    sent, _, answered = compare(driver, (True, True, True, True), script)
     assert _confirmed_damper(sent, 0)
     responses = dict(zip((k for k, item in enumerate(script) if item[0] == "U"),
-                         compare.responses, strict=True))  # type: ignore[attr-defined]
+                         answered, strict=True))
     s3 = [responses[k][1] for k, item in enumerate(script)
           if item[0] == "U" and item[2] in (t_end + 24_900, t_end + 30_000)]
     assert s3 == [bytes.fromhex("C501"), bytes.fromhex("7F857F")]

@@ -206,13 +206,20 @@ def firmware_from_store(args: argparse.Namespace, store: SnapshotStore | None,
     return core_from_store(args, store, snapshot)
 
 
-def build_uds(node: EcuNode, core: Any, send: Any, args: argparse.Namespace) -> Any:
-    """The UDS server on the core's event memory, behind its ISO-TP endpoint."""
-    from ecu.diagnostics import NodeDiagnostics
-    from ecu.uds_server import UdsServer
+def build_uds(node: Any, send: Any, args: argparse.Namespace, core: Any = None) -> Any:
+    """The UDS server behind its ISO-TP endpoint: on the core's event memory through
+    NodeDiagnostics, or (core None) the C node's own server."""
     from ecu.uds_transport import UdsEndpoint
 
-    server = UdsServer(NodeDiagnostics(node, core), time.monotonic)
+    if core is None:  # node: an ecu.c_node.CNode
+        from ecu.c_node import CUdsServer
+
+        server: Any = CUdsServer(node, time.monotonic)
+    else:
+        from ecu.diagnostics import NodeDiagnostics
+        from ecu.uds_server import UdsServer
+
+        server = UdsServer(NodeDiagnostics(node, core), time.monotonic)
     return UdsEndpoint(server, send, args.uds_request_id, args.uds_response_id, FUNCTIONAL_ID,
                        warn=node.warn)
 
@@ -222,18 +229,10 @@ def attach(firmware: Any, bus: Any, store: SnapshotStore | None,
     """The node around the core `firmware` (or the C node itself) on `bus`, and its UDS
     endpoint (None with --no-uds)."""
     if getattr(args, "firmware", "python") == "c":  # firmware: an ecu.c_node.CNode
-        from ecu.c_node import CUdsServer
-
         firmware.send = bus.send
-        if args.no_uds:
-            return firmware, None
-        from ecu.uds_transport import UdsEndpoint
-
-        return firmware, UdsEndpoint(CUdsServer(firmware, time.monotonic), bus.send,
-                                     args.uds_request_id, args.uds_response_id,
-                                     FUNCTIONAL_ID, warn=firmware.warn)
+        return firmware, None if args.no_uds else build_uds(firmware, bus.send, args)
     node = EcuNode(firmware, bus.send, save_snapshot=store.save if store else None)
-    return node, None if args.no_uds else build_uds(node, firmware, bus.send, args)
+    return node, None if args.no_uds else build_uds(node, bus.send, args, firmware)
 
 
 def _summed(summaries: list[dict[str, Any]]) -> dict[str, Any]:
