@@ -30,6 +30,7 @@ SUBCOMMANDS: dict[str, str] = {
     "calibrate": "tools.cmd_calibrate",
     "replay": "tools.cmd_replay",
     "import-csv": "tools.cmd_import_csv",
+    "import-log": "tools.cmd_import_log",
     "eval": "tools.cmd_eval",
     "diag": "tools.cmd_diag",
 }

@@ -23,7 +23,8 @@ within +-`FLIPPED_AXIS_G` g of 0 (gravity removed: `add_gravity`) is refused.
   pass band up to `PASS_FRACTION` of the lower Nyquist frequency, >= `STOP_ATTENUATION_DB`
   attenuation from that Nyquist frequency on, linear phase (output sample k is at
   t0 + k / 200 s, no delay). At exactly 200 Hz the samples pass unfiltered.
-  Speed is interpolated linearly (a filter would ring on speed steps).
+  Speed is interpolated linearly (a filter would ring on speed steps), at the input time
+  each tick stands for (`source_time_s`).
 - Quantisation: round to the nearest count of 1/2048 g; values beyond the sensor's int16
   range (+-16 g) are CLIPPED and COUNTED (as the real sensor saturates), per column, never
   refused. Speeds outside the VEHICLE_SPEED field (0..511.99 km/h) are clipped and counted.
@@ -46,7 +47,13 @@ import can
 import numpy as np
 from scipy import signal
 
-from dbc import ACCEL_LSB_MPS2, STANDARD_GRAVITY_MPS2, accel_sample_rate_hz
+from dbc import (
+    ACCEL_LSB_MPS2,
+    STANDARD_GRAVITY_MPS2,
+    accel_message_name,
+    accel_sample_rate_hz,
+    codec,
+)
 from plant.frames import ignition_off_frame, iter_frames
 from plant.ride_height import RAW_MAX as RIDE_MAX
 from plant.ride_height import RAW_MIN as RIDE_MIN
@@ -318,17 +325,9 @@ def read_measured_csv(path: str | PathLike[str],
             continue
         if layout.add_gravity:
             v += STANDARD_GRAVITY_MPS2
-        median = float(np.median(v))
-        if median < -FLIPPED_AXIS_G * STANDARD_GRAVITY_MPS2:
-            raise CsvError(f"{path}: column {_label(by_name[name])}: median {median:.3g} "
-                           f"m/s^2; an accelerometer at rest reads +9.81 (specific force, "
-                           f"axis up), so this axis points down: negate it "
-                           f"(--column {name}=-{by_name[name].source})")
-        if median < FLIPPED_AXIS_G * STANDARD_GRAVITY_MPS2:
-            raise CsvError(f"{path}: column {_label(by_name[name])}: median {median:.3g} "
-                           f"m/s^2, about 0 at rest as if gravity had been removed; the ECU "
-                           f"expects specific force (+9.81 at rest) and would flag the "
-                           f"sensor's level: add it back with --add-gravity")
+        problem = accel_level_problem(v, f"--column {name}=-{by_name[name].source}")
+        if problem:
+            raise CsvError(f"{path}: column {_label(by_name[name])}: {problem}")
     t = values["time_s"]
     time_label = _label(by_name["time_s"])
     dt = np.diff(t)
@@ -355,6 +354,21 @@ def read_measured_csv(path: str | PathLike[str],
                         {c: values[f"wheel_{c}"] for c in corners}, rate_hz,
                         {c: values[f"ride_{c}"] for c in corners if f"ride_{c}" in values},
                         tuple(ignored))
+
+
+def accel_level_problem(values_mps2: np.ndarray, negate_hint: str) -> str | None:
+    """Why an accelerometer channel is not specific force along an axis pointing up (its
+    median below -FLIPPED_AXIS_G g: the axis points down, negate it with `negate_hint`; or
+    within +-FLIPPED_AXIS_G g of 0: gravity removed), or None if it reads as expected."""
+    median = float(np.median(values_mps2))
+    if median < -FLIPPED_AXIS_G * STANDARD_GRAVITY_MPS2:
+        return (f"median {median:.3g} m/s^2; an accelerometer at rest reads +9.81 (specific "
+                f"force, axis up), so this axis points down: negate it ({negate_hint})")
+    if median < FLIPPED_AXIS_G * STANDARD_GRAVITY_MPS2:
+        return (f"median {median:.3g} m/s^2, about 0 at rest as if gravity had been removed; "
+                f"the ECU expects specific force (+9.81 at rest) and would flag the sensor's "
+                f"level: add it back with --add-gravity")
+    return None
 
 
 def _field_counts_differ(path: Path, n_fields: int, layout: CsvLayout) -> bool:
@@ -393,6 +407,14 @@ def _quantise(values_mps2: np.ndarray, name: str, clipped: dict[str, int]) -> np
     return np.clip(counts, INT16_MIN, INT16_MAX).astype(np.int16)
 
 
+def source_time_s(t0_s: float, n_out: int, rate_hz: float, bus_rate_hz: int) -> np.ndarray:
+    """The input time each resampled tick stands for: tick k is input sample k * down / up
+    (resample_poly), which is k / bus_rate only when the rational ratio is exact (a
+    logger's clock 80 ppm fast drifts 7 ms in 90 s otherwise)."""
+    up, down = resample_ratio(rate_hz, bus_rate_hz)
+    return t0_s + np.arange(n_out) * (down / (up * rate_hz))
+
+
 def to_bus_samples(data: MeasuredData, bus_rate_hz: int | None = None) -> BusSamples:
     """Resample to the bus rate and quantise to raw counts (see the module docstring)."""
     bus_rate_hz = bus_rate_hz or accel_sample_rate_hz()
@@ -403,6 +425,7 @@ def to_bus_samples(data: MeasuredData, bus_rate_hz: int | None = None) -> BusSam
     duration_s = float(data.time_s[-1] - t0)
     n_out = min(n_out, int(math.floor(duration_s * bus_rate_hz + 1e-6)) + 1)
     time_s = t0 + np.arange(n_out) / bus_rate_hz
+    source_s = source_time_s(t0, n_out, data.rate_hz, bus_rate_hz)
     fir = anti_alias_fir(up, down, data.rate_hz, bus_rate_hz) if up != down else None
 
     def resample(x: np.ndarray) -> np.ndarray:
@@ -415,14 +438,14 @@ def to_bus_samples(data: MeasuredData, bus_rate_hz: int | None = None) -> BusSam
             for c in data.corners}
     wheel = {c: _quantise(resample(data.wheel_mps2[c]), f"wheel_{c}", clipped)
              for c in data.corners}
-    speed = np.interp(time_s, data.time_s, data.speed_kph)
+    speed = np.interp(source_s, data.time_s, data.speed_kph)
     over = int(np.count_nonzero((speed < 0) | (speed > SPEED_MAX_KPH)))
     if over:
         clipped["speed_kph"] = over
     speed = np.clip(speed, 0.0, SPEED_MAX_KPH)
     ride = {}
     for c, mm in data.ride_mm.items():
-        raw = np.rint(np.interp(time_s, data.time_s, mm) / RIDE_LSB_MM)
+        raw = np.rint(np.interp(source_s, data.time_s, mm) / RIDE_LSB_MM)
         over = int(np.count_nonzero((raw > RIDE_MAX) | (raw < RIDE_MIN)))
         if over:
             clipped[f"ride_{c}"] = over
@@ -430,20 +453,36 @@ def to_bus_samples(data: MeasuredData, bus_rate_hz: int | None = None) -> BusSam
     return BusSamples(time_s, speed, data.corners, body, wheel, data.rate_hz, clipped, ride)
 
 
-def write_candump(samples: BusSamples, path: str | PathLike[str], channel: str = "can0") -> int:
+def write_candump(samples: BusSamples, path: str | PathLike[str], channel: str = "can0",
+                  present: dict[str, np.ndarray] | None = None) -> int:
     """The plant's frames for `samples` (E2E counters and CRC by plant.frames), then ignition
     off as the plant sends at the end of a drive, through python-can's writer for the
-    suffix. Returns the number of frames written."""
+    suffix. `present` (corner -> bool per tick) leaves out a corner's ACCEL frames at its
+    False ticks, as if lost on the bus; every other frame is sent. Returns the frames
+    written."""
+    n = len(samples.time_s)
+    keep: dict[int, list[bool]] = {}
+    for c, flags in (present or {}).items():
+        flags = np.asarray(flags, bool)
+        if flags.shape != (n,):
+            raise ValueError(f"present[{c!r}]: {flags.shape} flags for {n} ticks")
+        keep[codec.message(accel_message_name(c.upper())).frame_id] = flags.tolist()
+    seen = dict.fromkeys(keep, 0)  # ACCEL frames of each corner so far: its tick index
     count = 0
     logger: Any = can.Logger(Path(path))
     try:
         last = 0.0
         for msg in iter_frames(samples):
+            if msg.arbitration_id in keep:
+                tick = seen[msg.arbitration_id]
+                seen[msg.arbitration_id] = tick + 1
+                if not keep[msg.arbitration_id][tick]:
+                    continue
             msg.channel = channel
             logger.on_message_received(msg)
             last = msg.timestamp
             count += 1
-        off = ignition_off_frame(len(samples.time_s))
+        off = ignition_off_frame(n)
         off.timestamp = max(last, float(samples.time_s[0]) + off.timestamp)
         off.channel = channel
         logger.on_message_received(off)
