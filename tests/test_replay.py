@@ -299,3 +299,43 @@ def test_unknown_plot_format_is_a_one_line_error_before_the_replay(
     err = captured.err.strip()
     assert "\n" not in err and f"--plot {out}: unknown image format '.txt'" in err
     assert "png" in err and captured.out == "" and not out.exists()
+
+
+def _write_frames(path: Path, result: SimpleNamespace, clock: float = 1.0,
+                  pause_after_s: float | None = None, pause_s: float = 0.0) -> Path:
+    """The plant's frames of `result`, stamped by a log clock running `clock` times as fast
+    as the sensors' ticks, with an optional pause of the whole bus."""
+    with can.Logger(path) as log:
+        for m in iter_frames(result):
+            t = m.timestamp
+            if pause_after_s is not None and t > pause_after_s:
+                t += pause_s
+            m.timestamp = t * clock
+            log.on_message_received(m)
+    return path
+
+
+@pytest.mark.parametrize("clock, pause, rate, warned", [
+    (1.0, None, 200.0, False),
+    (1.0, 5.0, 200.0, False),  # a 30 s pause: the median of the intervals ignores it
+    (2.0, None, 100.0, True),  # 200 Hz ticks stamped 10 ms apart: samples taken at 100 Hz?
+    (0.1, None, 2000.0, True),  # a bench run ten times faster than real time
+])
+def test_the_tick_rate_against_the_log_clock_is_measured_and_warned_about(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str], clock: float,
+        pause: float | None, rate: float, warned: bool) -> None:
+    path = _write_frames(tmp_path / "run.log", synthetic(4000), clock, pause, 30.0)
+    doc = run_json(path, capsys)
+    assert doc["tick_rate_hz"] == pytest.approx(rate, rel=1e-3)
+    assert bool(doc["warnings"]) is warned
+    if warned:
+        assert doc["warnings"][0].startswith(f"SAMPLE_TICK advances {rate:.4g} times per "
+                                             f"second of log time, not 200")
+        assert cli.main(["replay", str(path)]) == 0
+        assert "  warning: SAMPLE_TICK advances" in capsys.readouterr().out
+
+
+def test_a_log_too_short_to_tell_its_tick_rate_gives_none(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    doc = run_json(_write_frames(tmp_path / "short.log", synthetic(150), 2.0), capsys)
+    assert doc["tick_rate_hz"] is None and doc["warnings"] == []

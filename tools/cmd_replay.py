@@ -184,6 +184,7 @@ def summary_text(result: ReplayResult, doc: dict[str, Any]) -> str:
     ]
     if s.first_bad:
         lines.append(f"  first malformed: {s.first_bad}")
+    lines += [f"  warning: {w}" for w in doc["warnings"]]
     if not result.corners:
         lines.append("  no corner of ours in this log: no estimate, no DTC")
     for name, c in result.corners.items():

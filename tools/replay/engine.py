@@ -24,10 +24,11 @@ from pathlib import Path
 from typing import Any
 
 import can
+import numpy as np
 
 from dbc import CORNERS, accel_sample_rate_hz, codec, load_database
 from ecu import io, uds_transport
-from ecu.node import EcuNode
+from ecu.node import STATUS_EVERY_TICKS, EcuNode
 from tools.dashboard.dtc import dtc_text
 from tools.replay.logread import ReadStats, read_log
 
@@ -41,6 +42,9 @@ VALID_ESTIMATE_STATES = frozenset(k for k, v in STATE_NAMES.items() if v in ("OK
 CDTC = 0x08  # ISO 14229-1 confirmedDTC status bit
 HEALTH_ONE_Q15 = 1 << 15
 TICK_S = 1.0 / accel_sample_rate_hz()
+BUS_RATE_HZ = float(accel_sample_rate_hz())
+TICK_RATE_TOLERANCE = 0.1  # a log whose ticks run 10 % off its clock gets a warning
+MIN_RATE_INTERVALS = 10  # DAMPER_STATUS intervals needed to tell the tick rate
 DIAGNOSTIC_IDS = uds_transport.DIAGNOSTIC_IDS  # UDS on ISO-TP (data frames), outside the DBC
 KNOWN_IDS = frozenset((m.frame_id, m.is_extended_frame) for m in load_database().messages)
 
@@ -163,6 +167,33 @@ class ReplayResult:
     engine_reason: str | None = None  # why auto mode ran the streaming engine
     corners_without_samples: list[str] = field(default_factory=list)  # FL .. RR, none valid
 
+    @property
+    def tick_rate_hz(self) -> float | None:
+        """SAMPLE_TICKs per second of log time, from the DAMPER_STATUS frames (one per
+        STATUS_EVERY_TICKS ticks, stamped with the log time that released them): the median
+        over a corner's intervals, so pauses and bursts do not move it; None with fewer than
+        MIN_RATE_INTERVALS of them."""
+        times = max(self.timeline.values(), key=len, default=[])
+        if len(times) <= MIN_RATE_INTERVALS:
+            return None
+        dt = np.diff(np.array([t for t, _ in times]))
+        dt = dt[dt > 0]
+        return float(STATUS_EVERY_TICKS / np.median(dt)) if len(dt) else None
+
+    @property
+    def warnings(self) -> list[str]:
+        """What makes the result doubtful although the log was read."""
+        out = []
+        rate = self.tick_rate_hz
+        if rate is not None and abs(rate / BUS_RATE_HZ - 1.0) > TICK_RATE_TOLERANCE:
+            out.append(f"SAMPLE_TICK advances {rate:.4g} times per second of log time, not "
+                       f"{BUS_RATE_HZ:g}: either the log's clock ran at another speed than "
+                       f"real time (a bench run with --speedup: the result holds), or the "
+                       f"samples were not taken at {BUS_RATE_HZ:g} Hz, which the ECU's "
+                       f"filters assume (the result does not hold: resample them with "
+                       f"import-csv or import-log)")
+        return out
+
     def as_json(self) -> dict[str, Any]:
         s = self.stats
         return {
@@ -189,6 +220,8 @@ class ReplayResult:
             "dtcs": [self.dtcs[i] for i in sorted(self.dtcs)],
             "amber_lamp": self.amber_lamp,
             "corners_without_samples": self.corners_without_samples,
+            "tick_rate_hz": None if self.tick_rate_hz is None else round(self.tick_rate_hz, 1),
+            "warnings": self.warnings,
         }
 
 
