@@ -2,10 +2,11 @@
 log -> a log of Shockbench's frames, for `shockbench replay`.
 
 Decodes the mapped signals with cantools under the car's own DBC, puts the accelerometer
-frames on one uniform grid (frames lost or undecodable stay lost: their ticks are left out,
-never filled in), resamples to the 200 Hz bus rate like import-csv and writes the plant's
-E2E-protected frames. For example, body accelerometers in g on 0x3A0, wheel ones on 0x3A1
-and 0x3A2, an axis pointing down at the front left, speed in km/h:
+frames on one uniform grid (frames lost or undecodable stay lost: that corner's ACCEL
+frames around them are left out, never filled in), resamples to the 200 Hz bus rate like
+import-csv and writes the plant's E2E-protected frames. For example, body accelerometers in
+g on 0x3A0, wheel ones on 0x3A1 and 0x3A2, an axis pointing down at the front left, speed
+in km/h:
 
   shockbench import-log drive.blf --dbc car.dbc -o drive.log \\
       --signal speed_kph=ESP_21.VEH_SPEED \\

@@ -18,11 +18,12 @@ at the bus rate, for `shockbench replay`.
   must be >= `MIN_RATE_HZ`, and two frames in one slot are refused (jitter above half a
   period, or a message logged twice), as is a pause of more than `MAX_PAUSE_S` (two drives
   in one log: import each on its own).
-- Missing frames are NOT filled in: a slot where any accelerometer signal has no sample
-  (a frame lost, undecodable or on another channel) leaves out every bus tick whose
-  anti-alias filter reaches it, so the ECU sees lost frames there (counters and ticks run
-  on), exactly as on a bus that drops frames. The gap is bridged linearly inside the
-  filter only so that it stays stable; no bridged value reaches the log.
+- Missing frames are NOT filled in: a slot where a corner's body or wheel signal has no
+  sample (a frame lost, undecodable or on another channel) leaves out that corner's ACCEL
+  frame at every bus tick whose anti-alias filter reaches the slot, so the ECU sees lost
+  frames there (counters and ticks run on), exactly as on a bus that drops frames; the
+  other frames are sent. The gap is bridged linearly inside the filter only so that it
+  stays stable; no bridged value reaches the log.
 - Then as `import-csv`: the accelerometers' level check, resampling to the bus rate with
   the same anti-alias FIR, quantisation with clipping counted; speed and ride height are
   interpolated linearly from their own frames (held at the ends; ticks further than
