@@ -390,3 +390,33 @@ def test_the_benchmarks_log_imports_whole(tmp_path: Path) -> None:
     assert result.input_slots == 3000 and sum(result.incomplete_slots.values()) == 0
     assert len(result.samples.time_s) == 600 and all(p.all() for p in result.present.values())
     assert result.stats.other_frames == 6
+
+
+def test_list_shows_the_logs_messages_rates_and_signals(tmp_path: Path,
+                                                       capsys: pytest.CaptureFixture[str]
+                                                       ) -> None:
+    frames = foreign_frames(synthetic(400), jitter_s=0.0)
+    frames = [m for m in frames if m.arbitration_id != 0x500]  # no CLIMATE frame
+    frames.append(can.Message(timestamp=frames[-1].timestamp, arbitration_id=0x7FF,
+                              is_extended_id=False, data=b"\x01", channel="can1"))
+    src = write(frames, tmp_path / "car.log")
+    assert cli.main(["import-log", str(src), "--dbc", str(DBC), "--list"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].endswith("1401 frames, 6 ids (per channel), 0 malformed lines")
+    assert out[1] == "  0x3A0 BODY_ACC: 400 frames 200 Hz on can1"
+    assert "      BODY_ACC.AZ_FL  [g] scale 0.000488281" in out
+    assert "      WHEEL_ACC_F.ALIVE  [no unit] scale 1" in out
+    assert "  0x18FF5234 RIDE_LEVEL: 100 frames 50 Hz on can1" in out
+    assert "  0x7FF (not in the DBC): 1 frames on can1" in out
+    assert out[-1] == "  in the DBC, not in the log: CLIMATE"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["car.log"]  # wrote nothing
+
+
+def test_without_list_the_output_is_required(tmp_path: Path,
+                                            capsys: pytest.CaptureFixture[str]) -> None:
+    src = write(foreign_frames(synthetic(100)), tmp_path / "car.log")
+    args = ["import-log", str(src), "--dbc", str(DBC)]
+    for sig in SIGNALS:
+        args += ["--signal", sig]
+    assert cli.main(args) == 2
+    assert "-o/--output OUT.log is required (or --list)" in capsys.readouterr().err

@@ -13,7 +13,8 @@ in km/h:
       --signal body_fl=-BODY_ACC.AZ_FL --signal wheel_fl=WHEEL_ACC_F.AZ_FL ...
 
 Units come from the DBC (g, m/s^2, km/h, m/s, mph, mm) unless --accel-unit, --speed-unit or
---ride-unit name them.
+--ride-unit name them. `--list` shows which of the DBC's messages the log holds, at what
+rate, with their signals' units, to choose the mapping from.
 """
 
 from __future__ import annotations
@@ -37,8 +38,12 @@ def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument("--signal", action="append", default=[], metavar="NAME=[-]MSG.SIG",
                         help="read NAME (speed_kph, body_<c>, wheel_<c>, ride_<c>) from "
                              "signal SIG of message MSG ('-': negated); repeatable")
-    parser.add_argument("-o", "--output", type=Path, required=True, metavar="OUT.log",
-                        help="log to write (suffix: .log, .asc, .blf, ...)")
+    parser.add_argument("-o", "--output", type=Path, metavar="OUT.log",
+                        help="log to write (suffix: .log, .asc, .blf, ...); required unless "
+                             "--list")
+    parser.add_argument("--list", action="store_true",
+                        help="list the log's ids with their DBC messages, rates and signals "
+                             "(units, scales), to choose the --signal mapping; writes nothing")
     parser.add_argument("--source-channel", metavar="CH",
                         help="use frames of this channel only (a log of several buses)")
     parser.add_argument("--channel", default="can0", help="channel name in the output (can0)")
@@ -56,10 +61,27 @@ def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     from tools.csv_import import write_candump
-    from tools.log_import import LogImportError, import_log, load_dbc, parse_signal_map
+    from tools.log_import import (
+        LogImportError,
+        import_log,
+        load_dbc,
+        parse_signal_map,
+        survey_log,
+        survey_text,
+    )
 
     if not args.input.is_file():
         raise CliError(f"{args.input}: no such file")
+    if args.list:
+        try:
+            db = load_dbc(args.dbc)
+            surveys, read_stats = survey_log(args.input, db)
+        except LogImportError as err:
+            raise CliError(str(err)) from None
+        print(survey_text(surveys, read_stats, db))
+        return 0
+    if args.output is None:
+        raise CliError("-o/--output OUT.log is required (or --list)")
     if not args.output.parent.is_dir():
         raise CliError(f"{args.output}: directory {args.output.parent} does not exist")
     try:
