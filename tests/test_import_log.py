@@ -106,12 +106,14 @@ def frame_data(frames) -> list[tuple[int, bytes]]:
     return [(m.arbitration_id, bytes(m.data)) for m in frames]
 
 
-@pytest.mark.parametrize("suffix", [".blf", ".asc", ".log"])
+@pytest.mark.parametrize("suffix, drift", [(".blf", 80e-6), (".asc", 80e-6), (".log", 80e-6),
+                                           (".blf", -80e-6)])  # the logger's clock fast, slow
 def test_a_foreign_log_gives_exactly_the_plants_frames(tmp_path: Path, suffix: str,
+                                                       drift: float,
                                                        capsys: pytest.CaptureFixture[str]
                                                        ) -> None:
     result = synthetic(1200)
-    src = write(foreign_frames(result), tmp_path / f"car{suffix}")
+    src = write(foreign_frames(result, drift=drift), tmp_path / f"car{suffix}")
     out = tmp_path / "imported.log"
     assert import_log(src, out) == 0
     printed = capsys.readouterr().out

@@ -421,9 +421,8 @@ def to_bus_samples(data: MeasuredData, bus_rate_hz: int | None = None) -> BusSam
     up, down = resample_ratio(data.rate_hz, bus_rate_hz)
     t0 = float(data.time_s[0])
     n_in = len(data.time_s)
-    n_out = (n_in * up) // down + bool((n_in * up) % down) if up != down else n_in
-    duration_s = float(data.time_s[-1] - t0)
-    n_out = min(n_out, int(math.floor(duration_s * bus_rate_hz + 1e-6)) + 1)
+    n_out = ((n_in - 1) * up) // down + 1  # the ticks that stand for an input instant inside
+    # the file's span (tick k: input sample k * down / up); every sample at 200 Hz
     time_s = t0 + np.arange(n_out) / bus_rate_hz
     source_s = source_time_s(t0, n_out, data.rate_hz, bus_rate_hz)
     fir = anti_alias_fir(up, down, data.rate_hz, bus_rate_hz) if up != down else None
