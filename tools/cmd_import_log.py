@@ -61,14 +61,8 @@ def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     from tools.csv_import import write_candump
-    from tools.log_import import (
-        LogImportError,
-        import_log,
-        load_dbc,
-        parse_signal_map,
-        survey_log,
-        survey_text,
-    )
+    from tools.log_import import LogImportError, import_log, load_dbc, parse_signal_map
+    from tools.log_survey import survey_log, survey_text
 
     if not args.input.is_file():
         raise CliError(f"{args.input}: no such file")
