@@ -223,6 +223,101 @@ def test_1000hz_sine_resamples_to_the_analytic_values_and_a_lost_frame_costs_onl
     assert np.max(np.abs(np.array(w_counts) - w_want)[inner]) <= 2.0
 
 
+def software_stamps(t: np.ndarray, latency_max_s: float, seed: int) -> np.ndarray:
+    """Receive times stamped by a host: a random delivery latency per frame, frames kept in
+    order (a late frame holds back the next ones, as a receive queue does)."""
+    stamps = t + np.random.default_rng(seed).uniform(0.0, latency_max_s, len(t))
+    return np.maximum.accumulate(stamps + np.arange(len(t)) * 1e-9)
+
+
+def counted_khz_log(path: Path, lost: set[int], n: int = 4000,
+                    repeat_at: int | None = None) -> tuple[Path, np.ndarray, np.ndarray]:
+    """FL body (BODY_ACC_HS, 4-bit CTR) and wheel (WHEEL_ACC_F, 8-bit ALIVE) at 1 kHz,
+    stamped by a host with 0-1.8 ms of latency each (python-can on SocketCAN without
+    hardware timestamps jitters by about +-0.9 ms: hardbyte/python-can#1881), so frames lie
+    nearer a neighbour's slot than their own; the body frames of `lost` not logged."""
+    t = np.arange(n) / 1000.0
+    body = STANDARD_GRAVITY_MPS2 + 3.0 * np.sin(2 * np.pi * 5.0 * t)
+    wheel = STANDARD_GRAVITY_MPS2 + 20.0 * np.sin(2 * np.pi * 12.0 * t + 0.3)
+    body_s, wheel_s = (50.0 + software_stamps(t, 0.0018, seed) for seed in (1, 2))
+    frames = []
+    for i in range(n):
+        if i not in lost:
+            frames.append(can.Message(timestamp=float(body_s[i]), arbitration_id=0x3B0,
+                                      is_extended_id=False, data=DB.encode_message(
+                                          "BODY_ACC_HS", {"AZ_HS_FL": body[i] / 9.80665,
+                                                          "CTR": i % 16})))
+            if i == repeat_at:
+                frames.append(frames[-1])
+        frames.append(can.Message(timestamp=float(wheel_s[i]), arbitration_id=0x3A1,
+                                  is_extended_id=False, data=DB.encode_message(
+                                      "WHEEL_ACC_F", {"ALIVE": i % 256, "AZ_WHL_FR": 1.0,
+                                                      "AZ_WHL_FL": wheel[i] / 9.80665})))
+        if i % 20 == 0:
+            frames.append(can.Message(timestamp=float(body_s[i]), arbitration_id=0x1F0,
+                                      is_extended_id=False, data=DB.encode_message(
+                                          "ESP_SPEED", {"VEH_SPEED": 60.0, "VEH_SPEED_QF": 3})))
+    frames.sort(key=lambda m: m.timestamp)
+    return write(frames, path), body, wheel
+
+
+COUNTED = ["--signal", "speed_kph=ESP_SPEED.VEH_SPEED", "--signal", "body_fl=BODY_ACC_HS.AZ_HS_FL",
+           "--signal", "wheel_fl=WHEEL_ACC_F.AZ_WHL_FL"]
+
+
+def test_alive_counters_place_frames_whose_timestamps_jitter_by_a_period(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """With --counter the frames take their slots from their counters: the 200 Hz ticks meet
+    the analytic sine, and the lost frames (one, and a run of 40: more than two turns of the
+    4-bit counter) cost exactly the ticks whose filter reaches them. Without it the import
+    is refused and names --counter."""
+    from tools.csv_import import anti_alias_fir
+
+    lost = {1000} | set(range(2500, 2540))
+    src, _, _ = counted_khz_log(tmp_path / "kHz.log", lost)
+    out = tmp_path / "out.log"
+    base = ["import-log", str(src), "--dbc", str(DBC), "-o", str(out)] + COUNTED
+    assert cli.main(base) == 2
+    err = capsys.readouterr().err
+    assert "give it with --counter" in err and len(err.strip().splitlines()) == 1
+    assert cli.main(base + ["--counter", "BODY_ACC_HS.CTR", "--counter",
+                            "WHEEL_ACC_F.ALIVE"]) == 0
+    capsys.readouterr()
+    fl = codec.message("ACCEL_FL").frame_id
+    rows = [codec.decode(m).signals for m in read_log(out) if m.arbitration_id == fl]
+    tick_s = np.array([r["SAMPLE_TICK"] for r in rows]) / 200.0
+    half_s = (len(anti_alias_fir(1, 5, 1000.0, 200)) - 1) / 2 / 1000.0
+    lost_s = np.array(sorted(lost)) / 1000.0
+    expected_out = {k for k in range(800) if (np.abs(k / 200 - lost_s) <= half_s).any()}
+    assert set(range(800)) - {int(round(x * 200)) for x in tick_s} == expected_out
+    lsb = STANDARD_GRAVITY_MPS2 / 2048
+    inner = (tick_s > 0.2) & (tick_s < 3.8)
+    b_want = (STANDARD_GRAVITY_MPS2 + 3.0 * np.sin(2 * np.pi * 5.0 * tick_s)) / lsb
+    w_want = (STANDARD_GRAVITY_MPS2 + 20.0 * np.sin(2 * np.pi * 12.0 * tick_s + 0.3)) / lsb
+    assert np.max(np.abs(np.array([r["BODY_ACCEL"] for r in rows]) - b_want)[inner]) <= 2.0
+    assert np.max(np.abs(np.array([r["WHEEL_ACCEL"] for r in rows]) - w_want)[inner]) <= 2.0
+
+
+@pytest.mark.parametrize("counter, message", [
+    (["BODY_ACC_HS.CTR"], "repeats the counter 11 of the frame before (a message logged "
+                          "twice"),
+    (["BODY_ACC.AZ_FL"], "--counter BODY_ACC.AZ_FL: BODY_ACC carries no mapped accelerometer "
+                         "signal"),
+    (["BODY_ACC_HS.COUNT"], "--counter BODY_ACC_HS.COUNT: message BODY_ACC_HS has no signal "
+                            "'COUNT'"),
+    (["BODY_ACC_HS"], "--counter 'BODY_ACC_HS': expected MESSAGE.SIGNAL"),
+])
+def test_bad_counters_are_one_line_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                          counter: list[str], message: str) -> None:
+    src, _, _ = counted_khz_log(tmp_path / "kHz.log", set(), n=400, repeat_at=299)
+    args = ["import-log", str(src), "--dbc", str(DBC), "-o", str(tmp_path / "x.log")] + COUNTED
+    for c in counter:
+        args += ["--counter", c]
+    assert cli.main(args) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1, err
+
+
 @pytest.fixture(scope="module")
 def worn_drive() -> SimpleNamespace:
     return run(WORN)
@@ -410,7 +505,7 @@ def test_list_shows_the_logs_messages_rates_and_signals(tmp_path: Path,
     assert "      WHEEL_ACC_F.ALIVE  [no unit] scale 1" in out
     assert "  0x18FF5234 RIDE_LEVEL: 100 frames 50 Hz on can1" in out
     assert "  0x7FF (not in the DBC): 1 frames on can1" in out
-    assert out[-1] == "  in the DBC, not in the log: CLIMATE"
+    assert out[-1] == "  in the DBC, not in the log: BODY_ACC_HS, CLIMATE"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["car.log"]  # wrote nothing
 
 

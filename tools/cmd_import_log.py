@@ -44,6 +44,10 @@ def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
     parser.add_argument("--list", action="store_true",
                         help="list the log's ids with their DBC messages, rates and signals "
                              "(units, scales), to choose the --signal mapping; writes nothing")
+    parser.add_argument("--counter", action="append", default=[], metavar="MSG.SIG",
+                        help="an accelerometer message's alive counter: its frames take their "
+                             "sample slots from it, not from their timestamps (logs whose "
+                             "timestamps jitter by more than half a period); repeatable")
     parser.add_argument("--source-channel", metavar="CH",
                         help="use frames of this channel only (a log of several buses)")
     parser.add_argument("--channel", default="can0", help="channel name in the output (can0)")
@@ -61,7 +65,13 @@ def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     from tools.csv_import import write_candump
-    from tools.log_import import LogImportError, import_log, load_dbc, parse_signal_map
+    from tools.log_import import (
+        LogImportError,
+        import_log,
+        load_dbc,
+        parse_counters,
+        parse_signal_map,
+    )
     from tools.log_survey import survey_log, survey_text
 
     if not args.input.is_file():
@@ -84,7 +94,7 @@ def run(args: argparse.Namespace) -> int:
         units = {"body": args.accel_unit, "wheel": args.accel_unit, "speed": args.speed_unit,
                  "ride": args.ride_unit}
         result = import_log(args.input, db, sources, units, args.source_channel,
-                            args.add_gravity)
+                            args.add_gravity, counters=parse_counters(args.counter, db, sources))
     except LogImportError as err:
         raise CliError(str(err)) from None
     try:

@@ -17,7 +17,11 @@ at the bus rate, for `shockbench replay`.
   accelerometer signals must share the grid's rate (within `RATE_TOLERANCE`), the rate
   must be >= `MIN_RATE_HZ`, and two frames in one slot are refused (jitter above half a
   period, or a message logged twice), as is a pause of more than `MAX_PAUSE_S` (two drives
-  in one log: import each on its own).
+  in one log: import each on its own). A message with an alive counter (`parse_counters`,
+  ``--counter MESSAGE.SIGNAL``) takes its slots from the counter instead: each frame's step
+  is the counter's increment (plus the whole turns a longer pause holds), so timestamps
+  that jitter by several periods (a host's receive time) place it exactly; a repeated
+  counter is refused.
 - Missing frames are NOT filled in: a slot where a corner's body or wheel signal has no
   sample (a frame lost, undecodable or on another channel) leaves out that corner's ACCEL
   frame at every bus tick whose anti-alias filter reaches the slot, so the ECU sees lost
@@ -134,18 +138,21 @@ def parse_signal_map(items: list[str]) -> dict[str, SignalSource]:
     return sources
 
 
-def _db_signal(db: Any, source: SignalSource) -> tuple[Any, Any]:
+def _db_signal(db: Any, source: SignalSource, option: str | None = None) -> tuple[Any, Any]:
+    """The DBC's message and signal for `source`; LogImportError (naming `option`, default
+    its --signal) if the DBC lacks either, with the nearest names."""
+    option = option or f"--signal {source.column}"
     try:
         message = db.get_message_by_name(source.message)
     except KeyError:
         close = difflib.get_close_matches(source.message, [m.name for m in db.messages], 3)
-        raise LogImportError(f"--signal {source.column}: the DBC has no message "
+        raise LogImportError(f"{option}: the DBC has no message "
                              f"{source.message!r}" + (f" (did you mean {', '.join(close)}?)"
                                                       if close else "")) from None
     names = [s.name for s in message.signals]
     if source.signal not in names:
         close = difflib.get_close_matches(source.signal, names, 3)
-        raise LogImportError(f"--signal {source.column}: message {source.message} has no "
+        raise LogImportError(f"{option}: message {source.message} has no "
                              f"signal {source.signal!r}" + (f" (did you mean {', '.join(close)}?)"
                                                             if close else ""))
     return message, message.get_signal_by_name(source.signal)
@@ -181,11 +188,51 @@ class DecodeStats:
     other_frames: int = 0  # frames of ids that are not mapped
 
 
+@dataclass(frozen=True)
+class Counter:
+    """An alive / sequence counter of an accelerometer message: its raw value counts the
+    message's cycles modulo `modulus` (2 ** the signal's bits)."""
+
+    message: str
+    signal: str
+    modulus: int
+    scale: float
+    offset: float
+
+
+def parse_counters(items: list[str], db: Any, sources: dict[str, SignalSource]
+                   ) -> dict[str, Counter]:
+    """``MESSAGE.SIGNAL`` items -> message name -> Counter; LogImportError naming a bad item
+    (a message that carries no mapped accelerometer signal, a signal it lacks)."""
+    accel_messages = {s.message for s in sources.values() if s.kind in ("body", "wheel")}
+    counters: dict[str, Counter] = {}
+    for item in items:
+        message_name, dot, signal_name = item.strip().partition(".")
+        if not dot or not message_name or not signal_name:
+            raise LogImportError(f"--counter {item!r}: expected MESSAGE.SIGNAL")
+        if message_name not in accel_messages:
+            raise LogImportError(f"--counter {item}: {message_name} carries no mapped "
+                                 f"accelerometer signal ({', '.join(sorted(accel_messages))} "
+                                 f"do)")
+        if message_name in counters:
+            raise LogImportError(f"--counter {message_name}: given twice")
+        message, sig = _db_signal(db, SignalSource("counter", message_name, signal_name, 1.0),
+                                  f"--counter {item}")
+        counters[message_name] = Counter(message_name, signal_name, 2 ** int(sig.length),
+                                         float(sig.scale), float(sig.offset))
+    return counters
+
+
 def read_signals(path: str | PathLike[str], db: Any, sources: dict[str, SignalSource],
-                 units: dict[str, str | None], source_channel: str | None = None
-                 ) -> tuple[dict[str, tuple[np.ndarray, np.ndarray]], DecodeStats]:
+                 units: dict[str, str | None], source_channel: str | None = None,
+                 counters: dict[str, Counter] | None = None
+                 ) -> tuple[dict[str, tuple[np.ndarray, np.ndarray]], dict[str, np.ndarray],
+                            DecodeStats]:
     """Every sample of every mapped signal: column -> (time_s, value in canonical units),
-    sorted by time. Frames cantools cannot decode are counted, not used."""
+    sorted by time; column -> the raw counter of each of its samples, for the columns
+    whose message has one in `counters`. Frames cantools cannot decode are counted, not
+    used."""
+    counters = counters or {}
     by_key: dict[tuple[int, bool], Any] = {}
     wanted: dict[str, list[tuple[str, str, float]]] = defaultdict(list)
     for source in sources.values():
@@ -196,6 +243,8 @@ def read_signals(path: str | PathLike[str], db: Any, sources: dict[str, SignalSo
     stats = DecodeStats(ReadStats(str(path)))
     samples: dict[str, tuple[list[float], list[float]]] = {
         column: ([], []) for column in sources}
+    counts: dict[str, list[int]] = {column: [] for column in sources
+                                    if sources[column].message in counters}
     channels: dict[str, set[str]] = defaultdict(set)
     try:
         for msg in read_log(path, stats.read):
@@ -218,12 +267,24 @@ def read_signals(path: str | PathLike[str], db: Any, sources: dict[str, SignalSo
                     message.name, f"t {msg.timestamp:.6f} s, {len(msg.data)} bytes: "
                                   f"{err or type(err).__name__}")
                 continue
+            counter = counters.get(message.name)
+            count = None
+            if counter is not None:
+                raw = decoded.get(counter.signal)
+                if not isinstance(raw, (int, float)):
+                    stats.undecodable[message.name] = stats.undecodable.get(message.name, 0) + 1
+                    stats.first_undecodable.setdefault(
+                        message.name, f"t {msg.timestamp:.6f} s: no {counter.signal}")
+                    continue
+                count = int(round((float(raw) - counter.offset) / counter.scale))
             stats.frames[message.name] = stats.frames.get(message.name, 0) + 1
             for column, signal_name, factor in wanted[message.name]:
                 value = decoded.get(signal_name)
                 if isinstance(value, (int, float)):  # absent: another multiplexer value
                     samples[column][0].append(float(msg.timestamp))
                     samples[column][1].append(float(value) * factor)
+                    if count is not None:
+                        counts[column].append(count)
     except LogReadError as err:
         raise LogImportError(str(err)) from None
     for name, seen in channels.items():
@@ -231,6 +292,7 @@ def read_signals(path: str | PathLike[str], db: Any, sources: dict[str, SignalSo
             raise LogImportError(f"{path}: message {name} is on channels "
                                  f"{', '.join(sorted(seen))}: pick one with --source-channel")
     out: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    out_counts: dict[str, np.ndarray] = {}
     for column, (times, values) in samples.items():
         if not times:
             source = sources[column]
@@ -241,7 +303,9 @@ def read_signals(path: str | PathLike[str], db: Any, sources: dict[str, SignalSo
         t, v = np.asarray(times), np.asarray(values)
         order = np.argsort(t, kind="stable")
         out[column] = (t[order], v[order])
-    return out, stats
+        if column in counts:
+            out_counts[column] = np.asarray(counts[column], dtype=np.int64)[order]
+    return out, out_counts, stats
 
 
 @dataclass
@@ -268,12 +332,58 @@ def _fit_grid(t: np.ndarray, column: str, source: SignalSource) -> tuple[float, 
     return t0, period
 
 
+def _counted_steps(t: np.ndarray, count: np.ndarray, modulus: int, period_s: float,
+                   column: str, source: SignalSource) -> np.ndarray:
+    """Slots from frame 0 by the message's counter: each step is the counter's increment
+    modulo `modulus`, plus the whole turns of the counter that the time between the frames
+    holds (a pause longer than a turn). Timestamp jitter does not enter."""
+    step = np.diff(count) % modulus
+    repeated = np.flatnonzero(step == 0)
+    if len(repeated):
+        k = int(repeated[0]) + 1
+        raise LogImportError(f"{column} ({source.spec}): the frame at {t[k]:.6f} s repeats "
+                             f"the counter {int(count[k])} of the frame before (a message "
+                             f"logged twice, or a counter that does not count)")
+    step = step + modulus * np.rint((np.diff(t) / period_s - step) / modulus)
+    backwards = np.flatnonzero(step < 1)
+    if len(backwards):
+        k = int(backwards[0]) + 1
+        raise LogImportError(f"{column} ({source.spec}): the counter and the timestamps "
+                             f"disagree at {t[k]:.6f} s (frames out of order?)")
+    return np.concatenate(([0], np.cumsum(step))).astype(np.int64)
+
+
+def _fit_counted(t: np.ndarray, count: np.ndarray, modulus: int, column: str,
+                 source: SignalSource) -> tuple[float, float]:
+    """(t0, period) of a counted signal: a line through its times against its counted
+    slots (first period: the median time per counted step)."""
+    step = np.diff(count) % modulus
+    dt = np.diff(t)
+    ok = (step > 0) & (dt > 0)
+    if not ok.any():
+        raise LogImportError(f"{column} ({source.spec}): {len(t)} frames, too few to give a "
+                             f"sample rate")
+    period = float(np.median(dt[ok] / step[ok]))
+    for _ in range(2):
+        r = _counted_steps(t, count, modulus, period, column, source)
+        period, t0 = (float(x) for x in np.polyfit(r, t, 1))
+    return t0, period
+
+
 def sample_grid(series: dict[str, tuple[np.ndarray, np.ndarray]],
-                sources: dict[str, SignalSource]) -> SampleGrid:
-    """The grid of the accelerometer signals (see the module docstring)."""
+                sources: dict[str, SignalSource],
+                counts: dict[str, np.ndarray] | None = None,
+                counters: dict[str, Counter] | None = None) -> SampleGrid:
+    """The grid of the accelerometer signals (see the module docstring); `counts` and
+    `counters`: the columns whose message has a counter get their slots from it."""
+    counts, counters = counts or {}, counters or {}
     accel = [c for c in sources if sources[c].kind in ("body", "wheel")]
     ref = next(c for c in accel if c.startswith("body_"))
-    t0, period = _fit_grid(series[ref][0], ref, sources[ref])
+    if ref in counts:
+        t0, period = _fit_counted(series[ref][0], counts[ref],
+                                  counters[sources[ref].message].modulus, ref, sources[ref])
+    else:
+        t0, period = _fit_grid(series[ref][0], ref, sources[ref])
     if 1.0 / period < MIN_RATE_HZ * (1 - 1e-9):
         raise LogImportError(f"{ref} ({sources[ref].spec}): sample rate {1.0 / period:.4g} Hz "
                              f"is below {MIN_RATE_HZ:g} Hz")
@@ -286,13 +396,20 @@ def sample_grid(series: dict[str, tuple[np.ndarray, np.ndarray]],
             raise LogImportError(f"{column} ({sources[column].spec}): no frame from "
                                  f"{t[k]:.6f} s to {t[k + 1]:.6f} s (more than {MAX_PAUSE_S:g} "
                                  f"s: two drives in one log?); import each drive on its own")
-        own = _fit_grid(t, column, sources[column])[1]
+        own = (_fit_counted(t, counts[column], counters[sources[column].message].modulus,
+                            column, sources[column]) if column in counts
+               else _fit_grid(t, column, sources[column]))[1]
         if abs(own / period - 1.0) > RATE_TOLERANCE:
             raise LogImportError(f"{column} ({sources[column].spec}) is sent at "
                                  f"{1.0 / own:.4g} Hz, {ref} ({sources[ref].spec}) at "
                                  f"{1.0 / period:.4g} Hz: the accelerometer signals must "
                                  f"share one rate")
         u = (t - t0) / period
+        if column in counts:
+            r = _counted_steps(t, counts[column], counters[sources[column].message].modulus,
+                               period, column, sources[column])
+            slots[column] = r + int(np.rint(np.median(u - r)))
+            continue
         phase = float(np.angle(np.mean(np.exp(2j * np.pi * u)))) / (2 * np.pi)
         index = np.rint(u - phase).astype(np.int64)
         twice = np.flatnonzero(np.diff(index) == 0)
@@ -301,7 +418,9 @@ def sample_grid(series: dict[str, tuple[np.ndarray, np.ndarray]],
             raise LogImportError(f"{column} ({sources[column].spec}): frames at "
                                  f"{t[k]:.6f} s and {t[k + 1]:.6f} s fall in one sample slot "
                                  f"of the {1.0 / period:.4g} Hz grid (timestamps jitter by "
-                                 f"more than half a period, or the message is logged twice)")
+                                 f"more than half a period, or the message is logged twice; "
+                                 f"if {sources[column].message} has an alive counter, give it "
+                                 f"with --counter {sources[column].message}.SIGNAL)")
         slots[column] = index
     low = min(int(s[0]) for s in slots.values())
     n = max(int(s[-1]) for s in slots.values()) - low + 1
@@ -328,11 +447,13 @@ class LogImport:
 
 def import_log(path: str | PathLike[str], db: Any, sources: dict[str, SignalSource],
                units: dict[str, str | None] | None = None, source_channel: str | None = None,
-               add_gravity: bool = False, bus_rate_hz: int | None = None) -> LogImport:
+               add_gravity: bool = False, bus_rate_hz: int | None = None,
+               counters: dict[str, Counter] | None = None) -> LogImport:
     """Decode, grid, check and resample a foreign log (see the module docstring)."""
     bus_rate_hz = bus_rate_hz or accel_sample_rate_hz()
-    series, stats = read_signals(path, db, sources, units or {}, source_channel)
-    grid = sample_grid(series, sources)
+    series, counts, stats = read_signals(path, db, sources, units or {}, source_channel,
+                                         counters)
+    grid = sample_grid(series, sources, counts, counters)
     corners = tuple(c for c in CSV_CORNERS if f"body_{c}" in sources)
     accel = [f"{k}_{c}" for c in corners for k in ("body", "wheel")]
     seen: dict[str, np.ndarray] = {}
