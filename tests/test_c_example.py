@@ -73,7 +73,7 @@ def faulty_log(worn_log: Path, path: Path) -> Path:
     not candump."""
     frames = []
     for m in can.LogReader(worn_log):
-        if m.timestamp - 0.0 > 6.0:
+        if m.timestamp > 6.0:
             break
         frames.append(m)
     accel = [i for i, m in enumerate(frames) if 0x100 <= m.arbitration_id <= 0x103]
