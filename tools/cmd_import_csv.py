@@ -72,7 +72,13 @@ def _layout(args: argparse.Namespace) -> Any:
 
 
 def run(args: argparse.Namespace) -> int:
-    from tools.csv_import import CsvError, read_measured_csv, to_bus_samples, write_candump
+    from tools.csv_import import (
+        CsvError,
+        fewer_corners_hint,
+        read_measured_csv,
+        to_bus_samples,
+        write_candump,
+    )
 
     try:
         layout = _layout(args)
@@ -99,7 +105,5 @@ def run(args: argparse.Namespace) -> int:
           f"written to {args.output}; clipped samples: {clipped or 'none'}"
           + (f"; ignored columns: {', '.join(data.ignored_columns)}"
              if data.ignored_columns else "")
-          + (f"; fewer than four corners: if they come from a quarter-car rig or model, "
-             f"replay with --corners {','.join(c.upper() for c in data.corners)}"
-             if len(data.corners) < 4 else ""))
+          + fewer_corners_hint(data.corners))
     return 0

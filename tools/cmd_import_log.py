@@ -64,7 +64,7 @@ def add_subparser(subparsers: Any) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
-    from tools.csv_import import write_candump
+    from tools.csv_import import fewer_corners_hint, write_candump
     from tools.log_import import (
         LogImportError,
         import_log,
@@ -120,7 +120,5 @@ def run(args: argparse.Namespace) -> int:
           f"other frames: {stats.other_frames} ids not mapped, {stats.other_channel} on other "
           f"channels; malformed lines: {stats.read.malformed_lines}"
           + (f" (first {stats.read.first_bad})" if stats.read.first_bad else "")
-          + (f"; fewer than four corners: if they come from a quarter-car rig or model, "
-             f"replay with --corners {','.join(c.upper() for c in s.corners)}"
-             if len(s.corners) < 4 else ""))
+          + fewer_corners_hint(s.corners))
     return 0

@@ -452,6 +452,15 @@ def to_bus_samples(data: MeasuredData, bus_rate_hz: int | None = None) -> BusSam
     return BusSamples(time_s, speed, data.corners, body, wheel, data.rate_hz, clipped, ride)
 
 
+def fewer_corners_hint(corners: tuple[str, ...]) -> str:
+    """The import commands' closing advice for a file of fewer than four corners ("" for
+    four)."""
+    if len(corners) >= 4:
+        return ""
+    return (f"; fewer than four corners: if they come from a quarter-car rig or model, "
+            f"replay with --corners {','.join(c.upper() for c in corners)}")
+
+
 def write_candump(samples: BusSamples, path: str | PathLike[str], channel: str = "can0",
                   present: dict[str, np.ndarray] | None = None) -> int:
     """The plant's frames for `samples` (E2E counters and CRC by plant.frames), then ignition

@@ -396,9 +396,10 @@ def sample_grid(series: dict[str, tuple[np.ndarray, np.ndarray]],
             raise LogImportError(f"{column} ({sources[column].spec}): no frame from "
                                  f"{t[k]:.6f} s to {t[k + 1]:.6f} s (more than {MAX_PAUSE_S:g} "
                                  f"s: two drives in one log?); import each drive on its own")
-        own = (_fit_counted(t, counts[column], counters[sources[column].message].modulus,
-                            column, sources[column]) if column in counts
-               else _fit_grid(t, column, sources[column]))[1]
+        own = period if column == ref else (
+            _fit_counted(t, counts[column], counters[sources[column].message].modulus,
+                         column, sources[column]) if column in counts
+            else _fit_grid(t, column, sources[column]))[1]
         if abs(own / period - 1.0) > RATE_TOLERANCE:
             raise LogImportError(f"{column} ({sources[column].spec}) is sent at "
                                  f"{1.0 / own:.4g} Hz, {ref} ({sources[ref].spec}) at "
@@ -495,8 +496,9 @@ def import_log(path: str | PathLike[str], db: Any, sources: dict[str, SignalSour
                         {c: values[f"wheel_{c}"] for c in corners}, rate_hz, rides)
     samples = to_bus_samples(data, bus_rate_hz)
     tick_s = source_time_s(float(slot_time_s[0]), len(samples.time_s), rate_hz, bus_rate_hz)
+    half_s = _filter_half_s(rate_hz, bus_rate_hz)
     present = {c: _ticks_clear_of_gaps(tick_s - slot_time_s[0], have[c], grid.period_s,
-                                       rate_hz, bus_rate_hz) for c in corners}
+                                       half_s) for c in corners}
     nearest = np.searchsorted(t_speed, tick_s)
     gap_s = np.minimum(np.abs(tick_s - t_speed[np.clip(nearest - 1, 0, None)]),
                        np.abs(t_speed[np.clip(nearest, None, len(t_speed) - 1)] - tick_s))
@@ -505,14 +507,21 @@ def import_log(path: str | PathLike[str], db: Any, sources: dict[str, SignalSour
                      int(np.count_nonzero(gap_s > SPEED_HOLD_S)), stats, sources)
 
 
-def _ticks_clear_of_gaps(tick_s: np.ndarray, have: np.ndarray, period_s: float,
-                         rate_hz: float, bus_rate_hz: int) -> np.ndarray:
-    """True for each bus tick whose anti-alias filter reaches no incomplete slot."""
+def _filter_half_s(rate_hz: float, bus_rate_hz: int) -> float | None:
+    """The anti-alias filter's half-length in input seconds; None where the samples pass
+    unfiltered (the input at the bus rate)."""
     up, down = resample_ratio(rate_hz, bus_rate_hz)
     if up == down:
+        return None
+    return (len(anti_alias_fir(up, down, rate_hz, bus_rate_hz)) - 1) / 2 / (rate_hz * up)
+
+
+def _ticks_clear_of_gaps(tick_s: np.ndarray, have: np.ndarray, period_s: float,
+                         half_s: float | None) -> np.ndarray:
+    """True for each bus tick whose anti-alias filter (`half_s`, `_filter_half_s`) reaches
+    no incomplete slot."""
+    if half_s is None:
         return have[: len(tick_s)].copy()
-    taps = len(anti_alias_fir(up, down, rate_hz, bus_rate_hz))
-    half_s = (taps - 1) / 2 / (rate_hz * up)
     missing = np.concatenate(([0], np.cumsum(~have)))
     lo = np.clip(np.ceil((tick_s - half_s) / period_s - 1e-9).astype(np.int64), 0, len(have))
     hi = np.clip(np.floor((tick_s + half_s) / period_s + 1e-9).astype(np.int64) + 1, 0,

@@ -142,6 +142,20 @@ class CornerResult:
                 "distance_km": self.distance_km}
 
 
+def tick_rate_warnings(rate: float | None) -> list[str]:
+    """The warning for a `ReplayResult.tick_rate_hz` more than TICK_RATE_TOLERANCE off the
+    bus rate (none for None)."""
+    out = []
+    if rate is not None and abs(rate / BUS_RATE_HZ - 1.0) > TICK_RATE_TOLERANCE:
+        out.append(f"SAMPLE_TICK advances {rate:.4g} times per second of log time, not "
+                   f"{BUS_RATE_HZ:g}: either the log's clock ran at another speed than "
+                   f"real time (a bench run with --speedup: the result holds), or the "
+                   f"samples were not taken at {BUS_RATE_HZ:g} Hz, which the ECU's "
+                   f"filters assume (the result does not hold: resample them with "
+                   f"import-csv or import-log)")
+    return out
+
+
 @dataclass
 class ReplayResult:
     """Everything a replay found; `as_json()` is what `shockbench replay --json` prints."""
@@ -180,22 +194,9 @@ class ReplayResult:
         dt = dt[dt > 0]
         return float(STATUS_EVERY_TICKS / np.median(dt)) if len(dt) else None
 
-    @property
-    def warnings(self) -> list[str]:
-        """What makes the result doubtful although the log was read."""
-        out = []
-        rate = self.tick_rate_hz
-        if rate is not None and abs(rate / BUS_RATE_HZ - 1.0) > TICK_RATE_TOLERANCE:
-            out.append(f"SAMPLE_TICK advances {rate:.4g} times per second of log time, not "
-                       f"{BUS_RATE_HZ:g}: either the log's clock ran at another speed than "
-                       f"real time (a bench run with --speedup: the result holds), or the "
-                       f"samples were not taken at {BUS_RATE_HZ:g} Hz, which the ECU's "
-                       f"filters assume (the result does not hold: resample them with "
-                       f"import-csv or import-log)")
-        return out
-
     def as_json(self) -> dict[str, Any]:
         s = self.stats
+        rate = self.tick_rate_hz
         return {
             "file": s.path,
             "engine": self.engine,
@@ -220,8 +221,8 @@ class ReplayResult:
             "dtcs": [self.dtcs[i] for i in sorted(self.dtcs)],
             "amber_lamp": self.amber_lamp,
             "corners_without_samples": self.corners_without_samples,
-            "tick_rate_hz": None if self.tick_rate_hz is None else round(self.tick_rate_hz, 1),
-            "warnings": self.warnings,
+            "tick_rate_hz": None if rate is None else round(rate, 1),
+            "warnings": tick_rate_warnings(rate),
         }
 
 
